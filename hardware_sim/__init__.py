@@ -1,0 +1,1 @@
+"""Drake Systems for the simulated ERIN station (ch. 3): scenarios, station, runners."""
