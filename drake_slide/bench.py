@@ -23,9 +23,11 @@ __all__ = ["BenchResult", "compare", "register", "run_benchmarks", "time_calls"]
 # Modules whose import registers benchmarks (imports point upward only from here, as the
 # CLI does; the mechanics modules never import this list).
 BENCHMARK_MODULES = (
-    "drake_slide.benchmarks",
-    "planning.benchmarks",
-    "hardware_sim.benchmarks",
+    "drake_slide.benchmarks",  # limit surfaces, pinch model, analytic pinch simulator
+    "drake_slide.benchmarks_caf",  # constant acceleration filter
+    "planning.benchmarks",  # 15-variable dynamic regrasp program
+    "planning.benchmarks_spring",  # FCmap and parameter identification (ch. 5)
+    "hardware_sim.benchmarks",  # station real-time factor, main job wall time
 )
 
 
