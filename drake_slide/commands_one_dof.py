@@ -1,0 +1,375 @@
+"""``drake-slide one-dof``: the 1-DOF sliding template of thesis Sec. 4.1.
+
+Plans the three-phase motion (Eqs. 4.1-4.5), checks Theorem 1, simulates it exactly with
+the planned friction and with the worst-case frictions mu0 (1 -+ eps) (App. A), runs
+the iterative error reduction of Fig. 4.4 and writes ``summary.json`` plus the figures
+``fig4_2_profiles.png``, ``fig4_3_friction_uncertainty.png`` and
+``fig4_4_error_reduction.png`` to ``--out``. Every file is written to a temporary name
+and renamed, so a reader never sees a half-written result.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from drake_slide import one_dof
+
+# Relative tolerance of the self-check "errors stay within rho^k": the loop's ratios are
+# exact up to rounding (~1e-15 per iteration), and at a_f equal to the bound the ratio
+# equals rho exactly, so the check needs a little slack above rounding.
+_BOUND_RTOL = 1e-9
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--a-o", type=float, default=1.0, metavar="M_S2",
+                        help="planned max object acceleration a_o = mu0 f_N (unit mass) "
+                             "[m/s^2] (default 1, so the others read as multiples of a_o)")
+    parser.add_argument("--a-f", type=float, default=None, metavar="M_S2",
+                        help="max finger acceleration a_f [m/s^2] (default: the Theorem 1 "
+                             "bound for --eps, --a, --rho; 1.7 a_o for the thesis example)")
+    parser.add_argument("--a", type=float, default=0.4, metavar="M_S2",
+                        help="finger acceleration a of the sticking phases [m/s^2] "
+                             "(default 0.4, the thesis example 0.4 a_o)")
+    parser.add_argument("--eps", type=float, default=0.2,
+                        help="friction uncertainty eps: mu in mu0 [1 - eps, 1 + eps] [-] "
+                             "(default 0.2)")
+    parser.add_argument("--rho", type=float, default=0.5,
+                        help="target convergence rate rho of Theorem 1 [-] (default 0.5)")
+    parser.add_argument("--d-goal", type=float, default=0.05, metavar="M",
+                        help="desired relative displacement d_goal [m] (default 0.05)")
+    parser.add_argument("--iterations", type=int, default=6,
+                        help="plan-execute iterations per worst case (default 6)")
+    parser.add_argument("--out", default="out/one_dof", metavar="DIR",
+                        help="output folder for summary.json and PNGs (default out/one_dof)")
+    parser.add_argument("--json", action="store_true",
+                        help="print the summary JSON on stdout instead of the table")
+
+
+# --------------------------------------------------------------------------------------
+# Computation
+# --------------------------------------------------------------------------------------
+
+
+def _theorem1(args) -> tuple[dict, float]:
+    """Theorem 1 status and the a_f to use (the bound when --a-f is not given)."""
+    try:
+        conditions = one_dof.theorem1_conditions(args.a_o, args.eps, args.a, args.rho)
+    except ValueError as err:
+        if args.a_f is None:
+            raise ValueError(
+                f"{err}; Theorem 1 gives no a_f bound here, so give --a-f explicitly"
+            ) from err
+        return {"satisfied": False, "reason": str(err)}, args.a_f
+    a_f = conditions.a_f_min if args.a_f is None else args.a_f
+    status = {
+        "satisfied": True,
+        "reason": None,
+        **conditions.to_dict(),
+        "a_f_min_appendix_form": one_dof.theorem1_a_f_bound_appendix(
+            args.a_o, args.eps, args.a, args.rho
+        ),
+    }
+    try:
+        conditions.check_a_f(a_f)
+    except ValueError as err:
+        status.update(satisfied=False, reason=str(err))
+    return status, a_f
+
+
+def _events(sim: one_dof.OneDofSimulation) -> list[dict]:
+    return [{"time": e.time, "kind": e.kind, "mode": e.mode} for e in sim.events]
+
+
+def compute_summary(args) -> tuple[dict, dict]:
+    """The JSON summary and the objects the figures need."""
+    if args.iterations < 1:
+        raise ValueError(f"--iterations = {args.iterations!r} breaks 'iterations >= 1'")
+    theorem, a_f = _theorem1(args)
+    plan = one_dof.one_dof_plan(a_f, args.a_o, args.a, args.d_goal)
+    if plan.duration == 0.0:
+        raise ValueError("--d-goal = 0.0 breaks 'd_goal != 0' (nothing to demonstrate)")
+    schedule = plan.schedule()
+    nominal = one_dof.simulate_one_dof(schedule, a_o_true=args.a_o)
+    d2, d3 = one_dof.worst_case_sliding_errors(
+        a_f=a_f, a_o=args.a_o, a=args.a, epsilon=args.eps, d_goal=args.d_goal
+    )
+    low_mu = one_dof.simulate_one_dof(schedule, a_o_true=args.a_o * (1 - args.eps))
+    high_mu = one_dof.simulate_one_dof(schedule, a_o_true=args.a_o * (1 + args.eps))
+    low_it, high_it = one_dof.worst_case_error_reduction(
+        a_f=a_f, a_o=args.a_o, a=args.a, d_goal=args.d_goal, epsilon=args.eps,
+        iterations=args.iterations,
+    )
+    k = np.arange(args.iterations + 1)
+    bound = args.rho**k
+    worst = np.maximum(np.abs(low_it.normalized_errors), np.abs(high_it.normalized_errors))
+    within = bool(np.all(worst <= bound * (1 + _BOUND_RTOL)))
+    s = plan.direction
+    summary = {
+        "inputs": {
+            "a_o": args.a_o,
+            "a_f": a_f,
+            "a_f_source": "theorem1_bound" if args.a_f is None else "given",
+            "a": args.a,
+            "epsilon": args.eps,
+            "rho": args.rho,
+            "d_goal": args.d_goal,
+            "iterations": args.iterations,
+            "units": "m, s, m/s^2 (unit object mass)",
+        },
+        "theorem1": theorem,
+        "plan": {
+            "T1": plan.T1, "T2": plan.T2, "T3": plan.T3, "T4": plan.T4,
+            "duration": plan.duration,
+            "schedule_durations": list(schedule.durations),
+            "schedule_accelerations": list(schedule.accelerations),
+        },
+        "nominal_simulation": {
+            "a_o_true": args.a_o,
+            "final_d": nominal.final_d,
+            "final_error": args.d_goal - nominal.final_d,
+            "final_finger_position": nominal.final_q_f,
+            "final_finger_velocity": nominal.final_v_f,
+            "events": _events(nominal),
+        },
+        "worst_case_single_execution": {
+            "low_friction": {
+                "a_o_true": low_mu.a_o_true,
+                "overshoot_d3_eq_A2": d3,
+                "overshoot_simulated": s * (low_mu.final_d - args.d_goal),
+            },
+            "high_friction": {
+                "a_o_true": high_mu.a_o_true,
+                "undershoot_d2_eq_A1": d2,
+                "undershoot_simulated": s * (args.d_goal - high_mu.final_d),
+            },
+        },
+        "error_reduction": {
+            "k": k.tolist(),
+            "rho_k": bound.tolist(),
+            "low_friction": low_it.to_dict(),
+            "high_friction": high_it.to_dict(),
+            "within_rho_k_bound": within,
+        },
+    }
+    figures = {"plan": plan, "nominal": nominal, "low_mu": low_mu, "high_mu": high_mu,
+               "low_it": low_it, "high_it": high_it, "d2": d2, "d3": d3}
+    return summary, figures
+
+
+# --------------------------------------------------------------------------------------
+# Output
+# --------------------------------------------------------------------------------------
+
+
+def _atomic_write(path: Path, write) -> None:
+    """Call ``write(tmp_path)`` then rename the temporary file to ``path``."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        umask = os.umask(0)  # mkstemp creates 0600; give the file the usual mode
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _phase_lines(ax, plan) -> None:
+    for t in (plan.T1, plan.T1 + plan.T2, plan.T1 + plan.T2 + plan.T3):
+        ax.axvline(t, color="0.6", lw=0.8, ls=":")
+
+
+def _figure_profiles(plt, fig_data):
+    """Fig. 4.2: acceleration, velocity (sliding area shaded) and position profiles."""
+    plan, sim = fig_data["plan"], fig_data["nominal"]
+    x = sim.dense(800)
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(7, 7.5))
+    axes[0].step(x.t, x.a_f, where="post", color="tab:blue", label="finger $\\ddot q_f$")
+    axes[0].step(x.t, x.a_o, where="post", color="tab:red", ls="--",
+                 label="object $\\ddot q_o$")
+    for level in (plan.a_o, -plan.a_o):
+        axes[0].axhline(level, color="0.5", lw=0.8, ls="-.")
+    axes[0].set_ylabel("acceleration [m/s$^2$]")
+    axes[1].plot(x.t, x.v_f, color="tab:blue", label="finger $\\dot q_f$")
+    axes[1].plot(x.t, x.v_o, color="tab:red", ls="--", label="object $\\dot q_o$")
+    axes[1].fill_between(x.t, x.v_f, x.v_o, where=x.sliding, color="tab:orange", alpha=0.45,
+                         label=f"relative sliding = {sim.final_d * 1e3:.3g} mm")
+    axes[1].set_ylabel("velocity [m/s]")
+    axes[2].plot(x.t, x.q_f, color="tab:blue", label="finger $q_f$")
+    axes[2].plot(x.t, x.q_o, color="tab:red", ls="--", label="object $q_o$")
+    axes[2].set_ylabel("position [m]")
+    axes[2].set_xlabel("time [s]")
+    for ax in axes:
+        _phase_lines(ax, plan)
+        ax.legend(loc="best", fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.suptitle(
+        f"1-DOF three-phase plan (Fig. 4.2): a_f = {plan.a_f:.3g}, a_o = {plan.a_o:.3g}, "
+        f"a = {plan.a:.3g} m/s$^2$, d_goal = {plan.d_goal * 1e3:.3g} mm\n"
+        f"T1 = {plan.T1:.3f}, T2 = {plan.T2:.3f}, T3 = {plan.T3:.3f}, T4 = {plan.T4:.3f} s",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    return fig
+
+
+def _figure_uncertainty(plt, fig_data, epsilon):
+    """Fig. 4.3: relative velocity for mu0 and mu0 (1 -+ eps), with d_2 and d_3."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    cases = (
+        (fig_data["nominal"], "tab:orange", "$\\mu_0$ (plan)"),
+        (fig_data["low_mu"], "tab:green",
+         f"$\\mu_0(1-\\epsilon)$: overshoot {fig_data['d3'] * 1e3:.3g} mm = $d_3$"),
+        (fig_data["high_mu"], "tab:brown",
+         f"$\\mu_0(1+\\epsilon)$: undershoot {fig_data['d2'] * 1e3:.3g} mm = $d_2$"),
+    )
+    for sim, color, label in cases:
+        x = sim.dense(800)
+        ax.plot(x.t, x.d_dot, color=color, label=f"{label}; d = {sim.final_d * 1e3:.4g} mm")
+    _phase_lines(ax, fig_data["plan"])
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("relative velocity $\\dot d$ [m/s]")
+    ax.set_title(f"Friction uncertainty eps = {epsilon:g} (Fig. 4.3, Eqs. A.1-A.2); "
+                 "area under each curve = sliding distance", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def _figure_errors(plt, fig_data, rho):
+    """Fig. 4.4: normalised error e_k / d_goal per iteration with the +-rho^k bounds."""
+    low, high = fig_data["low_it"], fig_data["high_it"]
+    k = np.arange(low.errors.size)
+    kk = np.linspace(0, k[-1], 200)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    axes[0].plot(kk, rho**kk, "k-", label="$\\pm\\rho^k$")
+    axes[0].plot(kk, -(rho**kk), "k-")
+    axes[0].plot(k, low.normalized_errors, "o-", color="tab:green",
+                 label="$\\mu = \\mu_0(1-\\epsilon)$")
+    axes[0].plot(k, high.normalized_errors, "s-", color="tab:brown",
+                 label="$\\mu = \\mu_0(1+\\epsilon)$")
+    axes[0].axhline(0, color="0.6", lw=0.8)
+    axes[0].set_ylabel("$e_k / d_{goal}$")
+    axes[1].semilogy(k, rho**k, "k-", label="$\\rho^k$")
+    axes[1].semilogy(k, np.abs(low.normalized_errors), "o-", color="tab:green",
+                     label="$|e_k|/d_{goal}$, low $\\mu$")
+    axes[1].semilogy(k, np.abs(high.normalized_errors), "s-", color="tab:brown",
+                     label="$|e_k|/d_{goal}$, high $\\mu$")
+    for ax in axes:
+        ax.set_xlabel("iteration k")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"Iterative error reduction, worst cases (Fig. 4.4), rho = {rho:g}",
+                 fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def write_outputs(out_dir: Path, summary: dict, fig_data: dict) -> list[str]:
+    """Write summary.json and the figures atomically; return the file names."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    names = []
+    inputs = summary["inputs"]
+    for name, make in (
+        ("fig4_2_profiles.png", lambda: _figure_profiles(plt, fig_data)),
+        ("fig4_3_friction_uncertainty.png",
+         lambda: _figure_uncertainty(plt, fig_data, inputs["epsilon"])),
+        ("fig4_4_error_reduction.png", lambda: _figure_errors(plt, fig_data, inputs["rho"])),
+    ):
+        fig = make()
+        try:
+            _atomic_write(out_dir / name, lambda tmp, f=fig: f.savefig(tmp, format="png",
+                                                                        dpi=120))
+        finally:
+            plt.close(fig)
+        names.append(name)
+    summary["files"] = ["summary.json", *names]
+    text = json.dumps(summary, indent=2, default=float)
+
+    def write_json(tmp):
+        with open(tmp, "w", encoding="utf-8") as handle:
+            handle.write(text + "\n")
+
+    _atomic_write(out_dir / "summary.json", write_json)
+    return summary["files"]
+
+
+def format_table(summary: dict, out_dir: Path) -> str:
+    """A short human-readable report of the summary."""
+    i, th, p = summary["inputs"], summary["theorem1"], summary["plan"]
+    nom, wc = summary["nominal_simulation"], summary["worst_case_single_execution"]
+    er = summary["error_reduction"]
+    a_o = i["a_o"]
+    lines = [
+        "1-DOF sliding template (thesis Sec. 4.1), unit object mass",
+        f"  a_o = mu0 f_N = {a_o:g} m/s^2, a = {i['a']:g} m/s^2 ({i['a'] / a_o:.3g} a_o), "
+        f"a_f = {i['a_f']:.4g} m/s^2 ({i['a_f'] / a_o:.4g} a_o, {i['a_f_source']})",
+        f"  eps = {i['epsilon']:g}, rho = {i['rho']:g}, d_goal = {i['d_goal'] * 1e3:.4g} mm",
+        "Theorem 1:",
+    ]
+    if "a_f_min" in th:
+        lines.append(
+            f"  a in ({th['a_min']:.4g}, {th['a_max']:.4g}) m/s^2, "
+            f"rho in ({th['rho_min']:.4g}, 1), a_f >= {th['a_f_min']:.4g} m/s^2 "
+            f"({th['a_f_min'] / a_o:.4g} a_o)"
+        )
+    lines.append("  conditions satisfied" if th["satisfied"]
+                 else f"  NOT satisfied: {th['reason']}")
+    lines += [
+        "Plan (Eqs. 4.1-4.5):",
+        f"  T1 = {p['T1']:.4f} s  T2 = {p['T2']:.4f} s  T3 = {p['T3']:.4f} s  "
+        f"T4 = {p['T4']:.4f} s  total {p['duration']:.4f} s",
+        f"  exact simulation with mu0: d = {nom['final_d'] * 1e3:.6g} mm "
+        f"(error {nom['final_error']:.2e} m), finger back at {nom['final_finger_position']:.1e}"
+        f" m, {nom['final_finger_velocity']:.1e} m/s",
+        "Single execution, worst-case friction (App. A):",
+        f"  mu0(1-eps): overshoot  {wc['low_friction']['overshoot_simulated'] * 1e3:8.4f} mm"
+        f"   d3 (A.2) = {wc['low_friction']['overshoot_d3_eq_A2'] * 1e3:8.4f} mm",
+        f"  mu0(1+eps): undershoot {wc['high_friction']['undershoot_simulated'] * 1e3:8.4f} mm"
+        f"   d2 (A.1) = {wc['high_friction']['undershoot_d2_eq_A1'] * 1e3:8.4f} mm",
+        "Iterative error reduction (Fig. 4.4), e_k / d_goal:",
+        f"  {'k':>3} {'rho^k':>10} {'mu0(1-eps)':>12} {'mu0(1+eps)':>12}",
+    ]
+    low, high = er["low_friction"]["normalized_errors"], er["high_friction"]["normalized_errors"]
+    for k, bound, e_low, e_high in zip(er["k"], er["rho_k"], low, high):
+        lines.append(f"  {k:>3} {bound:>10.4g} {e_low:>12.4g} {e_high:>12.4g}")
+    lines.append(
+        "  |e_k| <= rho^k |e_0| for both cases: " + ("yes" if er["within_rho_k_bound"] else "NO")
+    )
+    lines.append(f"Wrote {', '.join(summary['files'])} to {out_dir}")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    for name in ("a_o", "a", "eps", "rho", "d_goal"):
+        value = getattr(args, name)
+        if not math.isfinite(value):
+            raise ValueError(f"--{name.replace('_', '-')} = {value!r} breaks 'finite'")
+    summary, fig_data = compute_summary(args)
+    out_dir = Path(args.out)
+    write_outputs(out_dir, summary, fig_data)
+    if args.json:
+        print(json.dumps(summary, indent=2, default=float))
+    else:
+        print(format_table(summary, out_dir))
+    if summary["theorem1"]["satisfied"] and not summary["error_reduction"]["within_rho_k_bound"]:
+        print("error: Theorem 1 holds but the simulated errors exceed rho^k; this is a bug",
+              file=sys.stderr)
+        return 1
+    return 0
