@@ -90,7 +90,8 @@ class PinchGraspParams:
             check_positive(name, getattr(self, name))
         self.object_size = as_float_array("object_size", self.object_size, (2,))
         self.link_lengths = as_float_array("link_lengths", self.link_lengths, (3,))
-        for name, values in (("object_size", self.object_size), ("link_lengths", self.link_lengths)):
+        for name in ("object_size", "link_lengths"):
+            values = getattr(self, name)
             if np.any(values <= 0):
                 raise ValueError(f"{name} = {values} breaks 'all entries > 0'")
         check_in_range("plane_tilt", self.plane_tilt, -math.pi / 2, math.pi / 2, low_open=True,

@@ -1,0 +1,328 @@
+"""Frictional limit surfaces of patch contacts and of grasps (Sec. 4.3).
+
+A soft-finger limit surface (LS) is the ellipsoid f^T A f = 1 (Eq. 4.6) in the
+wrench space f = [f_x, f_y, m_z] of a frame F+ at the contact centre with world-aligned
+axes. A sliding velocity v (finger relative to object) produces the frictional wrench on
+the LS whose normal is v (maximum work, Eq. 4.7), Gamma(v) = A^-1 v / sqrt(v^T A^-1 v)
+(Eq. 4.10). Wrenches move between frames with G(r) (Eq. 4.11), and the grasp limit
+surface (GLS) of n contacts is the boundary of the Minkowski sum of the mapped LSs
+(Eq. 4.12).
+
+The GLS has support function h(u) = sum_i sqrt(u^T B_i u), B_i = G_i A_i^-1 G_i^T;
+its boundary point with outward normal u is grad h(u) = sum_i G_i Gamma_i(G_i^T u),
+which is the total frictional wrench when the object slides with body twist u relative
+to the hand. Membership uses the gauge (Minkowski functional)
+gauge(f) = max{u . f : h(u) <= 1}: f is inside the GLS iff gauge(f) < 1.
+
+Every function is vectorised over leading axes and accepts AutoDiffXd object arrays
+(derivatives of the gauge come from the envelope theorem, so they are exact at the
+Newton solution).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from drake_slide.checks import check_finite, check_spd, is_autodiff_array
+
+__all__ = [
+    "GraspLimitSurface",
+    "inverse_wrench_map",
+    "is_sticking",
+    "limit_surface_value",
+    "limit_surface_wrench",
+    "sliding_direction",
+    "wrench_map",
+]
+
+
+def _values(x):
+    if is_autodiff_array(x):
+        return np.vectorize(lambda e: e.value() if hasattr(e, "value") else float(e),
+                            otypes=[float])(x)
+    return np.asarray(x, dtype=float)
+
+
+def _inv3(a):
+    """Inverse of (..., 3, 3) matrices by the adjugate (works on AutoDiffXd entries)."""
+    if not is_autodiff_array(a):
+        return np.linalg.inv(np.asarray(a, dtype=float))
+    c = np.empty_like(a)
+    for i in range(3):
+        for j in range(3):
+            r = [k for k in range(3) if k != i]
+            s = [k for k in range(3) if k != j]
+            minor = (a[..., r[0], s[0]] * a[..., r[1], s[1]]
+                     - a[..., r[0], s[1]] * a[..., r[1], s[0]])
+            c[..., j, i] = minor if (i + j) % 2 == 0 else -minor
+    det = a[..., 0, 0] * c[..., 0, 0] + a[..., 0, 1] * c[..., 1, 0] + a[..., 0, 2] * c[..., 2, 0]
+    return c / det[..., None, None]
+
+
+def _check_matrix(name, a):
+    values = _values(a)
+    if values.shape[-2:] != (3, 3):
+        raise ValueError(f"{name} has shape {values.shape}, expected (3, 3) or (..., 3, 3)")
+    for idx in np.ndindex(values.shape[:-2]):
+        check_spd(name if not idx else f"{name}[{idx}]", values[idx])
+
+
+def _check_vectors(name, x):
+    values = _values(x)
+    if values.shape[-1:] != (3,):
+        raise ValueError(f"{name} has shape {values.shape}, expected (3,) or (N, 3)")
+    check_finite(name, values)
+    return values
+
+
+def _matvec(m, v):
+    """(..., 3, 3) @ (..., 3) -> (..., 3), broadcasting, object-dtype safe."""
+    return np.einsum("...ij,...j->...i", m, v) if not (
+        is_autodiff_array(m) or is_autodiff_array(v)
+    ) else np.sum(m * v[..., None, :], axis=-1)
+
+
+def limit_surface_value(A, f):
+    """The quadratic form f^T A f of Eq. (4.6) (1 on the surface, < 1 inside)."""
+    _check_matrix("A", A)
+    _check_vectors("f", f)
+    return np.sum(f * _matvec(A, f), axis=-1)
+
+
+def limit_surface_wrench(A, v):
+    """Frictional wrench on the limit surface for a sliding velocity v, Eq. (4.10).
+
+    ``A`` is (3, 3) or (..., 3, 3) SPD, ``v`` is (3,) or (N, 3) = [v_x, v_y, omega] of the
+    finger relative to the object in F+. A zero velocity has no unique wrench (any wrench
+    inside the LS can act) and raises ``ValueError``.
+    """
+    _check_matrix("A", A)
+    values = _check_vectors("v", v)
+    norms = np.linalg.norm(np.atleast_2d(values), axis=-1)
+    if np.any(norms == 0.0):
+        row = int(np.argmin(norms))
+        raise ValueError(
+            f"v[{row}] = {np.atleast_2d(values)[row]} breaks 'v != 0': a sticking contact has "
+            "no unique frictional wrench (use the sticking dynamics, Eq. 4.13)"
+        )
+    binv = _inv3(A)
+    w = _matvec(binv, v)
+    return w / np.sqrt(np.sum(v * w, axis=-1))[..., None]
+
+
+def sliding_direction(A, f):
+    """Unit sliding velocity for a wrench on the limit surface (inverse of Eq. 4.10).
+
+    By maximum work the velocity is along the surface normal 2 A f (Eq. 4.7). A wrench
+    off the surface is first projected radially onto it, which leaves the normal
+    direction unchanged.
+    """
+    _check_matrix("A", A)
+    values = _check_vectors("f", f)
+    if np.any(np.linalg.norm(np.atleast_2d(values), axis=-1) == 0.0):
+        raise ValueError("f breaks 'f != 0': the zero wrench has no sliding direction")
+    g = _matvec(A, f)
+    return g / np.sqrt(np.sum(g * g, axis=-1))[..., None]
+
+
+def is_sticking(A, f) -> np.ndarray:
+    """True where f^T A f < 1: the contact can resist f without sliding (Sec. 4.3.1)."""
+    return _values(limit_surface_value(A, f)) < 1.0
+
+
+def wrench_map(r):
+    """The map G(r) from a wrench in F+ to B+ for a contact at r = [x, y(, theta)], Eq. (4.11)."""
+    r = np.asarray(r) if not isinstance(r, np.ndarray) else r
+    rv = _values(r)
+    if rv.shape[-1] not in (2, 3):
+        raise ValueError(f"r has shape {rv.shape}, expected (2,), (3,), (N, 2) or (N, 3)")
+    check_finite("r", rv)
+    x, y = r[..., 0], r[..., 1]
+    dtype = object if is_autodiff_array(r) else float
+    g = np.zeros(rv.shape[:-1] + (3, 3), dtype=dtype)
+    if dtype is object:
+        g[...] = 0.0
+    g[..., 0, 0] = 1.0
+    g[..., 1, 1] = 1.0
+    g[..., 2, 2] = 1.0
+    g[..., 2, 0] = -y
+    g[..., 2, 1] = x
+    return g
+
+
+def inverse_wrench_map(r):
+    """G(r)^-1 (maps a wrench in B+ to F+); G is unit lower triangular."""
+    g = wrench_map(r)
+    ginv = g.copy()
+    ginv[..., 2, 0] = -g[..., 2, 0]
+    ginv[..., 2, 1] = -g[..., 2, 1]
+    return ginv
+
+
+@dataclasses.dataclass
+class GaugeResult:
+    """Gauge of wrenches with respect to a GLS and the maximising normals."""
+
+    # gauge(f) (N,); < 1 inside the GLS.
+    gauge: np.ndarray
+    # Unit-support normals u* with h(u*) = 1 (N, 3); the sliding twist direction.
+    normal: np.ndarray
+    # Newton iterations used.
+    iterations: int
+
+
+class GraspLimitSurface:
+    """The grasp limit surface of n patch contacts, Eq. (4.12).
+
+    Args:
+        A: (n, 3, 3) limit-surface matrices of the contacts, each in its frame F_i+.
+        r: (n, 2) contact positions relative to the object CM, world-aligned axes [m].
+            Frames are world-aligned, so G_i = G(r_i) maps F_i+ wrenches to B+.
+    """
+
+    def __init__(self, A, r):
+        a = np.asarray(A, dtype=float)
+        r = np.asarray(r, dtype=float)
+        if a.ndim == 2:
+            a = a[None]
+        if r.ndim == 1:
+            r = r[None]
+        if a.shape[1:] != (3, 3) or r.shape != (a.shape[0], 2):
+            raise ValueError(
+                f"A has shape {a.shape} and r has shape {r.shape}; expected (n, 3, 3) and (n, 2)"
+            )
+        _check_matrix("A", a)
+        check_finite("r", r)
+        self.A = a
+        self.r = r
+        self.G = wrench_map(r)
+        ainv = np.linalg.inv(a)
+        # Support matrices B_i = G_i A_i^-1 G_i^T.
+        self.B = np.einsum("nij,njk,nlk->nil", self.G, ainv, self.G)
+        # Scaling that makes the support function O(1) on every axis (conditioning).
+        self.scale = np.sqrt(np.einsum("nii->i", self.B))
+        self._Bs = self.B / np.outer(self.scale, self.scale)[None]
+
+    @property
+    def n_contacts(self) -> int:
+        return self.A.shape[0]
+
+    # -- support function and boundary ------------------------------------------------
+    def support(self, u):
+        """Support function h(u) = sum_i sqrt(u^T B_i u) of the GLS (u in twist space)."""
+        quad = np.einsum("...j,njk,...k->...n", u, self.B, u) if not is_autodiff_array(u) else (
+            np.stack([np.sum(u * _matvec(b, u), axis=-1) for b in self.B], axis=-1)
+        )
+        return np.sum(np.sqrt(quad), axis=-1)
+
+    def sliding_wrench(self, twist):
+        """Total frictional wrench in B+ for a body twist of the hand relative to the object.
+
+        Each contact slides with v_i = G_i^T twist (Eq. 4.14 for a rigid hand) and
+        applies G_i Gamma_i(v_i) (Eqs. 4.10, 4.13); the sum is grad h(twist), the GLS
+        boundary point with outward normal ``twist``.
+        """
+        values = _check_vectors("twist", twist)
+        if np.any(np.linalg.norm(np.atleast_2d(values), axis=-1) == 0.0):
+            raise ValueError("twist breaks 'twist != 0': a sticking grasp has no unique wrench")
+        total = 0.0
+        for b in self.B:
+            w = _matvec(b, twist)
+            total = total + w / np.sqrt(np.sum(twist * w, axis=-1))[..., None]
+        return total
+
+    def boundary_points(self, n_points: int = 800) -> np.ndarray:
+        """Points of the GLS boundary for plotting: grad h(u) over a Fibonacci sphere of u."""
+        k = np.arange(n_points) + 0.5
+        polar = np.arccos(1 - 2 * k / n_points)
+        azimuth = np.pi * (1 + 5**0.5) * k
+        unit = np.stack(
+            [np.cos(azimuth) * np.sin(polar), np.sin(azimuth) * np.sin(polar), np.cos(polar)],
+            axis=1,
+        )
+        return self.sliding_wrench(unit / self.scale)
+
+    # -- membership --------------------------------------------------------------------
+    def solve_gauge(self, f, *, tol: float = 1e-12, max_iterations: int = 50) -> GaugeResult:
+        """Gauge of float wrenches f (N, 3) by Newton's method on min{h(u) : u . f = 1}.
+
+        The minimum value is 1/gauge(f). h is a norm, so its restriction to the plane
+        u . f = 1 is smooth and strictly convex; damped Newton converges in a handful of
+        iterations from u = f/|f|^2.
+        """
+        f = np.atleast_2d(np.asarray(f, dtype=float))
+        fs = f / self.scale  # scaled coordinates: u = u~/s, so u . f = u~ . (f/s)
+        norm2 = np.sum(fs * fs, axis=1)
+        zero = norm2 == 0.0
+        norm2 = np.where(zero, 1.0, norm2)
+        u0 = fs / norm2[:, None]
+        # Orthonormal basis P (N, 3, 2) of the plane orthogonal to fs.
+        fhat = fs / np.sqrt(norm2)[:, None]
+        helper = np.where(np.abs(fhat[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        e1 = helper - np.sum(helper * fhat, axis=1)[:, None] * fhat
+        e1 /= np.linalg.norm(e1, axis=1)[:, None]
+        e2 = np.cross(fhat, e1)
+        basis = np.stack([e1, e2], axis=2)
+        z = np.zeros((f.shape[0], 2))
+        bs = self._Bs
+
+        def h_grad_hess(u):
+            bu = np.einsum("nij,kj->kni", bs, u)  # (N, n, 3)
+            s = np.sqrt(np.maximum(np.sum(bu * u[:, None, :], axis=2), 1e-300))  # (N, n)
+            h = np.sum(s, axis=1)
+            grad = np.sum(bu / s[:, :, None], axis=1)
+            hess = np.sum(
+                bs[None] / s[:, :, None, None]
+                - np.einsum("kni,knj->knij", bu, bu) / (s**3)[:, :, None, None],
+                axis=1,
+            )
+            return h, grad, hess
+
+        iterations = 0
+        u = u0.copy()
+        h, grad, hess = h_grad_hess(u)
+        for iterations in range(1, max_iterations + 1):  # noqa: B007 (reported)
+            g2 = np.einsum("nij,ni->nj", basis, grad)
+            h2 = np.einsum("nia,nij,njb->nab", basis, hess, basis)
+            step = -np.linalg.solve(h2 + 1e-15 * np.eye(2)[None], g2[..., None])[..., 0]
+            decrement = -np.sum(g2 * step, axis=1)
+            if np.all(decrement <= tol * np.maximum(h, 1e-300)):
+                break
+            t = np.ones(f.shape[0])
+            for _ in range(30):
+                u_try = u0 + np.einsum("nij,nj->ni", basis, z + t[:, None] * step)
+                h_try, _, _ = h_grad_hess(u_try)
+                bad = h_try > h - 0.25 * t * decrement
+                if not np.any(bad):
+                    break
+                t = np.where(bad, 0.5 * t, t)
+            z = z + t[:, None] * step
+            u = u0 + np.einsum("nij,nj->ni", basis, z)
+            h, grad, hess = h_grad_hess(u)
+        gauge = np.where(zero, 0.0, 1.0 / h)
+        normal = (u / h[:, None]) / self.scale  # back to unscaled twist coordinates
+        normal[zero] = 0.0
+        return GaugeResult(gauge=gauge, normal=normal, iterations=iterations)
+
+    def gauge(self, f):
+        """gauge(f) = max{u . f : h(u) <= 1} for wrenches f (3,) or (N, 3) in B+.
+
+        Less than 1 strictly inside the GLS (the grasp sticks), 1 on it. Works on
+        AutoDiffXd object arrays: the derivative d gauge / d f is the maximising normal
+        u* (envelope theorem), exact at the Newton solution.
+        """
+        values = _check_vectors("f", f)
+        single = values.ndim == 1
+        result = self.solve_gauge(values.reshape(-1, 3))
+        if is_autodiff_array(f):
+            fa = np.atleast_2d(f)
+            out = np.sum(fa * result.normal, axis=1)
+        else:
+            out = result.gauge
+        return out[0] if single else out
+
+    def contains(self, f) -> np.ndarray:
+        """True where the grasp can resist the wrench f without sliding (gauge < 1)."""
+        return _values(self.gauge(f)) < 1.0
