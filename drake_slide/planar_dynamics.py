@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from drake_slide.checks import is_autodiff_array
+from drake_slide.dual import Dual, stack
 from drake_slide.limit_surface import limit_surface_wrench, wrench_map
 from drake_slide.params import PinchGraspParams
 
@@ -30,7 +31,13 @@ __all__ = [
 
 
 def _stack(items, axis=-1):
-    """``numpy.stack`` after broadcasting the items to a common shape."""
+    """``numpy.stack`` after broadcasting the items to a common shape (Dual-aware)."""
+    if any(isinstance(x, Dual) for x in items):
+        n = next(x.n for x in items if isinstance(x, Dual))
+        lifted = [x if isinstance(x, Dual) else Dual.constant(x, n) for x in items]
+        shape = np.broadcast_shapes(*[x.shape for x in lifted])
+        lifted = [x + Dual.constant(np.zeros(shape), n) for x in lifted]
+        return stack(lifted, axis=axis)
     return np.stack(np.broadcast_arrays(*[np.asarray(x) for x in items]), axis=axis)
 
 

@@ -28,9 +28,9 @@ import math
 
 import numpy as np
 
+from drake_slide import dual as dual_mod
 from drake_slide.checks import as_float_array, check_in_range
 from drake_slide.params import ArmLimits
-from planning import dual as dual_mod
 
 __all__ = ["Arm3R", "JointTrajectorySamples", "WAM_PLANAR_OFFSETS"]
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from planning.arm3r import WAM_PLANAR_OFFSETS, Arm3R
-from planning.dual import seed
+from drake_slide.dual import seed
 
 # DH table of the WAM manual (spec/hardware-facts.md), Spong convention: (a, alpha, d).
 _DH = [

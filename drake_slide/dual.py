@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Dual", "seed", "value_of", "jacobian_of"]
+__all__ = ["Dual", "const_matmul", "jacobian_of", "seed", "stack", "value_of"]
 
 
 def _val(x):
@@ -202,3 +202,13 @@ def stack(items, axis=-1) -> Dual:
         np.stack([x.val for x in lifted], axis=axis_val),
         np.stack([x.grad for x in lifted], axis=axis_val),
     )
+
+
+def const_matmul(matrix, x):
+    """``matrix @ x`` for a constant (M, N) matrix and x of shape (N, ...) (float or Dual)."""
+    matrix = np.asarray(matrix, dtype=float)
+    if isinstance(x, Dual):
+        return Dual(
+            np.tensordot(matrix, x.val, axes=(1, 0)), np.tensordot(matrix, x.grad, axes=(1, 0))
+        )
+    return np.tensordot(matrix, np.asarray(x), axes=(1, 0))
