@@ -663,6 +663,15 @@ def simulate_one_dof(
         nonlocal t, q_f, v_f, d, d_dot, mode
         remaining = duration
         while remaining > 0.0:
+            if mode != STICK and d_dot == 0.0:
+                # At relative rest (e.g. slip started in a segment too short to move, or
+                # at a break) the mode is decided by the current finger acceleration.
+                at_rest = mode_at_rest(u)
+                if at_rest != mode:
+                    mode = at_rest
+                    events.append(
+                        SimulationEvent(t, "stick" if at_rest == STICK else "reverse", at_rest)
+                    )
             if mode == STICK:
                 if abs(u) > a_true:  # slip starts at once
                     mode = mode_at_rest(u)

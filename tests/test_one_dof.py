@@ -422,6 +422,38 @@ def test_simulation_invariants(durations, accel_seed, a_o_true, v_f0):
             assert sign * seg.d_dot0 >= 0.0, "mode sign agrees with d_dot"
 
 
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_finger_acceleration_equal_to_friction_limit_sticks(sign):
+    """Sec. 4.1.1: d_dot = 0 and |q_f_ddot| <= a_o sticks, including equality."""
+    sim = simulate_one_dof(AccelerationSchedule((0.3, 0.2), (sign * 0.8, -sign * 0.8)),
+                           a_o_true=0.8)
+    assert set(sim.modes) == {"stick"}, sim.modes
+    assert "slip" not in [e.kind for e in sim.events]
+    assert sim.final_d == 0.0
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_sliding_that_stops_at_the_friction_limit_sticks(sign):
+    """Brake at 2 a_o (slip, d_dot = 0.1 m/s after 0.1 s), then push at exactly a_o: d_dot
+    reaches 0 after 0.05 s with |q_f_ddot| = a_o, so the object sticks, not reverses."""
+    sim = simulate_one_dof(AccelerationSchedule((0.1, 0.2), (-sign * 2.0, sign * 1.0)),
+                           a_o_true=1.0)
+    kinds = [e.kind for e in sim.events]
+    assert "stick" in kinds and "reverse" not in kinds, kinds
+    assert sim.modes[-1] == "stick"
+    # d = 0.5 * 1 * 0.1^2 + 0.1 * 0.05 - 0.5 * 2 * 0.05^2 = 0.0075 m
+    np.testing.assert_allclose(sim.final_d, sign * 0.0075, rtol=CLOSED_FORM_RTOL,
+                               err_msg="two triangles of relative velocity")
+
+
+def test_slip_in_a_subnormal_segment_does_not_leave_a_stale_mode():
+    """Regression (found by hypothesis): slip starting in a 5e-324 s segment moves nothing,
+    so at the next break the object is at relative rest and must stick under |u| < a_o."""
+    # d_ddot = 1.3 - 1 = 0.3 and 0.3 * 5e-324 rounds to 0: d_dot stays exactly 0.
+    sim = simulate_one_dof(AccelerationSchedule((5e-324, 0.5), (-1.3, 0.15)), a_o_true=1.0)
+    assert sim.modes[-1] == "stick" and sim.final_d == 0.0, sim.segments
+
+
 def test_slip_reversal_is_an_event():
     """Drag the object forward, then brake hard: d_dot crosses zero and slip reverses."""
     sim = simulate_one_dof(AccelerationSchedule((0.2, 0.4), (3.0, -3.0)), a_o_true=1.0)
