@@ -354,9 +354,12 @@ def theorem1_a_f_bound(a_o: float, epsilon: float, a: float, rho: float) -> floa
     mu0 f_N [mu0 f_N (eps - 1) rho - a (eps + rho)] / (mu0 f_N (eps rho - rho + eps) - a rho),
     which looks different but is the same expression with numerator and denominator
     multiplied by -rho (:func:`theorem1_a_f_bound_appendix`). Both give 1.7 a_o for the
-    thesis example (eps = 0.2, a = 0.4 a_o, rho = 0.5), and both equal the condition
-    d_3 <= rho d_goal from Eq. (A.2) (the overshoot, which binds since d_2 < d_3), not
-    the d_2 condition the appendix' last paragraph names. The tests check all three.
+    thesis example (eps = 0.2, a = 0.4 a_o, rho = 0.5). Both are exactly the condition
+    d_3 <= rho d_goal of Eq. (A.2), the low-friction overshoot, which binds because
+    d_2 < d_3; (A.4) then follows from d_2 / d_3 = (a + a_o - a_eps) / (a + a_o + a_eps).
+    App. A's last paragraph attributes the bound to (A.4), i.e. d_2; a bound from
+    d_2 <= rho d_goal alone would be only 1.467 a_o here and lets the overshoot shrink
+    by only 2/3 per iteration instead of 0.5. The tests check all of this.
     """
     check_positive("a_o", a_o)
     epsilon, a, rho = _finite("epsilon", epsilon), _finite("a", a), _finite("rho", rho)

@@ -520,10 +520,24 @@ def test_error_ratios_are_the_appendix_rates():
 
 
 def test_a_f_below_the_bound_breaks_the_rate():
-    """The bound is tight: a_f slightly below it lets the low-friction error exceed rho^k."""
+    """The bound is tight: a_f = 1.6 a_o, below 1.7 a_o but above the 1.467 a_o that the
+    undershoot d_2 alone would need, lets the low-friction error exceed rho^k."""
     low, _ = worst_case_error_reduction(a_f=1.6, a_o=1.0, a=0.4, d_goal=0.05, epsilon=0.2,
                                         iterations=6)
     assert np.abs(low.normalized_errors[-1]) > 0.5**6 * 1.1
+
+
+def test_an_undershoot_only_bound_would_not_reproduce_the_thesis_rate():
+    """Reading App. A's last paragraph literally (bound from d_2 <= rho d_goal) gives
+    a_f = 1.467 a_o: the undershoot then shrinks by rho, but the overshoot only by 2/3."""
+    a_o, eps, a, rho = 1.0, 0.2, 0.4, 0.5
+    a_eps = eps * a_o
+    a_f_d2 = (a * a_eps + rho * a_o * (a + a_o + a_eps)) / (rho * (a + a_o + a_eps) - a_eps)
+    np.testing.assert_allclose(a_f_d2, 1.4667, rtol=1e-4, err_msg="d_2-only bound")
+    low, high = worst_case_error_reduction(a_f=a_f_d2, a_o=a_o, a=a, d_goal=0.05,
+                                           epsilon=eps, iterations=3)
+    np.testing.assert_allclose(high.ratios, rho, rtol=1e-10, err_msg="undershoot rate")
+    np.testing.assert_allclose(low.ratios, 2 / 3, rtol=1e-10, err_msg="overshoot rate")
 
 
 def test_exact_friction_converges_in_one_iteration():
