@@ -169,10 +169,16 @@ class ConstantAccelerationFilter:
         sample. Raises ValueError for a non-finite time, or a pose that is not 6 finite
         numbers.
         """
-        t = float(t_receive)
+        try:
+            t = float(t_receive)
+            pose = np.asarray(pose, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ValueError(
+                f"t_receive = {t_receive!r}, pose = {pose!r} are not a number and a numeric "
+                "array"
+            ) from err
         if not math.isfinite(t):
             raise ValueError(f"t_receive = {t_receive!r} breaks 'finite'")
-        pose = np.asarray(pose, dtype=float)
         if pose.shape != (POSE_SIZE,):
             check_shape("pose", pose, (POSE_SIZE,))
         x, y, z, roll, pitch, yaw = values = pose.tolist()
@@ -277,9 +283,14 @@ class ConstantAccelerationFilter:
     def predict(self, t_query: float) -> CafPrediction:
         """Pose of the fitted quadratic at ``t_query`` [s], Sec. 3.3.1 (angles in (-pi, pi]).
 
-        Raises ValueError with fewer than 3 samples or a non-finite ``t_query``.
+        The fit uses the n newest samples, or all stored ones while fewer than n (>= 3)
+        have arrived. Raises ValueError with fewer than 3 samples or a non-finite
+        ``t_query``.
         """
-        tq = float(t_query)
+        try:
+            tq = float(t_query)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"t_query = {t_query!r} is not a number") from err
         if not math.isfinite(tq):
             raise ValueError(f"t_query = {t_query!r} breaks 'finite'")
         fit = self._fit or self._compute_fit()

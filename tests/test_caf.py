@@ -223,6 +223,8 @@ def test_fewer_than_three_samples_raise(count):
         (0.0, [1e308, 1e308, 0, 0, 0, math.inf], "pose = .* breaks 'all entries finite'"),
         (0.0, np.zeros(5), r"pose has shape \(5,\), expected \(6\)"),
         (0.0, np.zeros((2, 6)), r"pose has shape \(2, 6\), expected \(6\)"),
+        ("now", np.zeros(6), "t_receive = 'now', pose = .* are not a number"),
+        (0.0, ["x", 0, 0, 0, 0, 0], "t_receive = 0.0, pose = .* are not a number"),
     ],
 )
 def test_add_rejects_bad_input(t, pose, match):
@@ -259,6 +261,8 @@ def test_predict_rejects_non_finite_query():
         filt.add(t, np.zeros(6))
     with pytest.raises(ValueError, match="t_query = nan breaks 'finite'"):
         filt.predict(math.nan)
+    with pytest.raises(ValueError, match="t_query = None is not a number"):
+        filt.predict(None)
 
 
 def test_clear_empties_the_buffer():
