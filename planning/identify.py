@@ -49,9 +49,8 @@ interpolated linearly to all samples for the residuals.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -64,6 +63,7 @@ from drake_slide.extruded_object import ExtrudedObject
 from drake_slide.params import SpringGraspParams
 from drake_slide.spring_simulation import simulate_planar_contacts
 from planning.fcmap import SpringRegraspConfig, initial_hand_position
+from planning.spring_io import atomic_path
 
 __all__ = [
     "COLUMNS",
@@ -73,6 +73,7 @@ __all__ = [
     "make_synthetic_trajectory",
     "read_trajectory_csv",
     "stiffness_scale_sensitivity",
+    "truth_from_metadata",
     "write_trajectory_csv",
 ]
 
@@ -118,16 +119,8 @@ class FingertipTrajectory:
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".partial", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
 
 
 def write_trajectory_csv(path, trajectory: FingertipTrajectory) -> Path:
@@ -135,7 +128,7 @@ def write_trajectory_csv(path, trajectory: FingertipTrajectory) -> Path:
     path = Path(path)
     lines = [FORMAT_LINE]
     for key, value in trajectory.metadata.items():
-        lines.append(f"# {key}: {value}")
+        lines.append(f"# {key}: {json.dumps(value)}")
     lines.append(",".join(COLUMNS))
     data = trajectory.as_columns()
     for row in data:
@@ -160,7 +153,10 @@ def read_trajectory_csv(path, *, min_samples: int = 10) -> FingertipTrajectory:
             if line.startswith("#"):
                 if header is None and ":" in line:
                     key, _, value = line[1:].partition(":")
-                    metadata[key.strip()] = value.strip()
+                    try:
+                        metadata[key.strip()] = json.loads(value)
+                    except json.JSONDecodeError:
+                        metadata[key.strip()] = value.strip()
                 continue
             cells = [c.strip() for c in line.split(",")]
             if header is None:
@@ -268,18 +264,32 @@ def make_synthetic_trajectory(
     fingertips = sim.fingertips(obj)[0] + rng.normal(0.0, fingertip_noise, (t.size, 2, 2))
     measured_hand = hand + rng.normal(0.0, hand_noise, hand.shape)
     metadata = {
-        "source": "synthetic (drake_slide.planning.identify.make_synthetic_trajectory)",
-        "seed": seed,
-        "truth_mu": truth.mu,
-        "truth_K1_diag": list(np.diag(truth.stiffness_1)),
-        "truth_K2_diag": list(np.diag(truth.stiffness_2)),
-        "truth_p01": list(truth.rest_point_1),
-        "truth_p02": list(truth.rest_point_2),
-        "fingertip_noise_m": fingertip_noise,
-        "hand_noise_m": hand_noise,
+        "source": "synthetic (planning.identify.make_synthetic_trajectory)",
+        "seed": int(seed),
+        "truth_mu": float(truth.mu),
+        "truth_K1_diag": [float(v) for v in np.diag(truth.stiffness_1)],
+        "truth_K2_diag": [float(v) for v in np.diag(truth.stiffness_2)],
+        "truth_p01": [float(v) for v in truth.rest_point_1],
+        "truth_p02": [float(v) for v in truth.rest_point_2],
+        "fingertip_noise_m": float(fingertip_noise),
+        "hand_noise_m": float(hand_noise),
     }
     return FingertipTrajectory(t=t, hand=measured_hand, fingertips=fingertips,
                                metadata=metadata)
+
+
+def truth_from_metadata(metadata: dict) -> SpringGraspParams | None:
+    """The true parameters recorded in a synthetic file's metadata, or None."""
+    try:
+        return SpringGraspParams(
+            mu=float(metadata["truth_mu"]),
+            stiffness_1=np.diag(np.asarray(metadata["truth_K1_diag"], dtype=float)),
+            stiffness_2=np.diag(np.asarray(metadata["truth_K2_diag"], dtype=float)),
+            rest_point_1=np.asarray(metadata["truth_p01"], dtype=float),
+            rest_point_2=np.asarray(metadata["truth_p02"], dtype=float),
+        )
+    except (KeyError, TypeError, ValueError):
+        return None
 
 
 def _theta_to_params(theta: np.ndarray) -> SpringGraspParams:
@@ -391,8 +401,52 @@ class IdentificationResult:
     solver_status: str
     solve_time: float
     simulations: int
-    # Simulated heights at all samples with the identified parameters (N, 2) [m].
+    # Simulated heights (N, 2) and fingertip points (N, 2, 2) at all samples with the
+    # identified parameters [m].
     fitted_heights: np.ndarray | None = None
+    fitted_points: np.ndarray | None = None
+
+    def summary(self, truth: SpringGraspParams | None = None) -> dict:
+        """JSON-ready summary: values, 1-sigma, and (given ``truth``) the errors in sigma."""
+        theta = _params_to_theta(self.parameters)
+        out = {
+            "success": self.success,
+            "reason": self.reason,
+            "solver": self.solver,
+            "solver_status": self.solver_status,
+            "solve_time_s": self.solve_time,
+            "samples": self.samples,
+            "simulated_samples": self.simulated_samples,
+            "simulations": self.simulations,
+            "l1_cost_m": self.l1_cost,
+            "mean_abs_error_m": self.mean_abs_error,
+            "finger_mean_abs_error_m": [float(v) for v in self.finger_mean_abs_error],
+            "residual_sigma_m": self.residual_sigma,
+            "stiffness_gauge_sums_N_per_m": [float(v) for v in self.stiffness_sums],
+            "identified": {n: float(v) for n, v in zip(PARAMETER_NAMES, theta)},
+            "std": dict(self.std),
+            "initial_guess": {n: float(v) for n, v in
+                              zip(PARAMETER_NAMES, _params_to_theta(self.initial_guess))},
+        }
+        if truth is not None:
+            gauge_truth = self.gauge_truth(truth)
+            out["truth"] = {n: float(v) for n, v in zip(PARAMETER_NAMES,
+                                                         _params_to_theta(truth))}
+            out["truth_in_gauge"] = {n: float(v) for n, v in zip(PARAMETER_NAMES, gauge_truth)}
+            out["error_in_sigma"] = {
+                n: float((theta[j] - gauge_truth[j]) / self.std[n]) if self.std[n] > 0 else None
+                for j, n in enumerate(PARAMETER_NAMES)
+            }
+        return out
+
+    def gauge_truth(self, truth: SpringGraspParams) -> np.ndarray:
+        """``truth`` with each stiffness scaled to this fit's gauge K_ix + K_iy = sum_i."""
+        theta = _params_to_theta(truth)
+        for i, (a, b) in enumerate(((1, 2), (3, 4))):
+            factor = self.stiffness_sums[i] / (theta[a] + theta[b])
+            theta[a] *= factor
+            theta[b] *= factor
+        return theta
 
     def table(self, truth: SpringGraspParams | None = None) -> str:
         """A Table 5.1-style text table (initial guess, identified +- 1 sigma, truth)."""
@@ -405,13 +459,7 @@ class IdentificationResult:
         if truth_theta is not None:
             head += f" {'truth':>10} {'truth, gauge':>13}"
         lines = [head, "-" * len(head)]
-        gauge_truth = None
-        if truth_theta is not None:
-            gauge_truth = truth_theta.copy()
-            for i, (a, b) in enumerate(((1, 2), (3, 4))):
-                factor = self.stiffness_sums[i] / (truth_theta[a] + truth_theta[b])
-                gauge_truth[a] *= factor
-                gauge_truth[b] *= factor
+        gauge_truth = None if truth is None else self.gauge_truth(truth)
         for j, name in enumerate(PARAMETER_NAMES):
             s = scale[j]
             ident = f"{theta[j] * s:.4f} +- {self.std[name] * s:.4f}"
@@ -496,6 +544,7 @@ def identify_spring_parameters(
         samples=trajectory.samples, simulated_samples=int(model.sim_t.size),
         solver=solver, solver_status=status, solve_time=elapsed,
         simulations=model.evaluations, fitted_heights=fitted,
+        fitted_points=obj.contact_geometry(fitted)[0],
     )
 
 

@@ -440,6 +440,9 @@ class SpringPlanSimulation:
     lp_feasible_fraction: float
     min_distance: float
     min_normal_force: float
+    # Robustness distance d and LP (5.41) feasibility at every sample (N,).
+    distance_along: np.ndarray
+    lp_feasible: np.ndarray
     # Largest |f_t| - mu f_N over |f| while sliding (Eq. 5.13 residual).
     max_cone_residual: float
     # Sample times when each finger starts sliding [s] (NaN: never).
@@ -497,6 +500,7 @@ def simulate_spring_plan(plan: SpringRegraspPlan, *, fingers: SpringGraspParams 
         final_position_errors=np.linalg.norm(final_points - goal_points, axis=-1),
         travel_distances=travel, force_balance_ok=bool(np.all(feasible)),
         lp_feasible_fraction=float(np.mean(feasible)), min_distance=float(np.min(distance)),
+        distance_along=distance, lp_feasible=feasible,
         min_normal_force=float(np.min(sim.normal_force[0])), max_cone_residual=max_residual,
         slide_onset=onset, healthy=bool(sim.healthy[0]),
         wall_time=time.perf_counter() - start,
