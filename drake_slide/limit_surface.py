@@ -39,6 +39,8 @@ __all__ = [
 
 
 def _values(x):
+    if not isinstance(x, np.ndarray) and hasattr(x, "value"):
+        x = np.asarray(x, dtype=object)  # a scalar AutoDiffXd (e.g. a reduced (3,) input)
     if is_autodiff_array(x):
         return np.vectorize(lambda e: e.value() if hasattr(e, "value") else float(e),
                             otypes=[float])(x)
@@ -58,7 +60,7 @@ def _inv3(a):
                      - a[..., r[0], s[1]] * a[..., r[1], s[0]])
             c[..., j, i] = minor if (i + j) % 2 == 0 else -minor
     det = a[..., 0, 0] * c[..., 0, 0] + a[..., 0, 1] * c[..., 1, 0] + a[..., 0, 2] * c[..., 2, 0]
-    return c / det[..., None, None]
+    return c / np.asarray(det)[..., None, None]
 
 
 def _check_matrix(name, a):
@@ -100,6 +102,20 @@ def limit_surface_wrench(A, v):
     """
     _check_matrix("A", A)
     values = _check_vectors("v", v)
+    binv = _inv3(A)
+    if not (is_autodiff_array(binv) or is_autodiff_array(v)):
+        # Float fast path; B = A^-1 is SPD, so v^T B v > 0 unless v = 0 (or underflows),
+        # which the check below reports. For one A, w = B v is three broadcast
+        # multiply-adds: a (N, 3) @ (3, 3) matmul goes through multithreaded BLAS, which
+        # costs 10-50 ms on a busy 2-core machine instead of ~1 ms.
+        if binv.ndim == 2:
+            w = (values[..., 0:1] * binv[:, 0] + values[..., 1:2] * binv[:, 1]
+                 + values[..., 2:3] * binv[:, 2])
+        else:
+            w = _matvec(binv, values)
+        quad = np.einsum("...i,...i->...", values, w)
+        if np.all(quad > 0.0):
+            return w / np.sqrt(quad)[..., None]
     norms = np.linalg.norm(np.atleast_2d(values), axis=-1)
     if np.any(norms == 0.0):
         row = int(np.argmin(norms))
@@ -107,9 +123,8 @@ def limit_surface_wrench(A, v):
             f"v[{row}] = {np.atleast_2d(values)[row]} breaks 'v != 0': a sticking contact has "
             "no unique frictional wrench (use the sticking dynamics, Eq. 4.13)"
         )
-    binv = _inv3(A)
     w = _matvec(binv, v)
-    return w / np.sqrt(np.sum(v * w, axis=-1))[..., None]
+    return w / np.asarray(np.sqrt(np.sum(v * w, axis=-1)))[..., None]
 
 
 def sliding_direction(A, f):
@@ -124,7 +139,7 @@ def sliding_direction(A, f):
     if np.any(np.linalg.norm(np.atleast_2d(values), axis=-1) == 0.0):
         raise ValueError("f breaks 'f != 0': the zero wrench has no sliding direction")
     g = _matvec(A, f)
-    return g / np.sqrt(np.sum(g * g, axis=-1))[..., None]
+    return g / np.asarray(np.sqrt(np.sum(g * g, axis=-1)))[..., None]
 
 
 def is_sticking(A, f) -> np.ndarray:
@@ -204,6 +219,12 @@ class GraspLimitSurface:
         # Scaling that makes the support function O(1) on every axis (conditioning).
         self.scale = np.sqrt(np.einsum("nii->i", self.B))
         self._Bs = self.B / np.outer(self.scale, self.scale)[None]
+        # Quadratic surrogate sqrt(u^T Bq u) ~ h(u) with Bq = (sum_i Bs_i^1/2)^2 (exact for
+        # one contact or proportional B_i): its minimiser on u . f = 1 starts Newton.
+        w, q = np.linalg.eigh(self._Bs)
+        root = np.einsum("nij,nj,nkj->ik", q, np.sqrt(np.maximum(w, 0.0)), q)
+        self._Bq_inv = np.linalg.inv(root @ root)
+        self._bsum_inv = np.linalg.inv(self._Bs.sum(axis=0))  # see gauge_upper_bound
 
     @property
     def n_contacts(self) -> int:
@@ -230,7 +251,7 @@ class GraspLimitSurface:
         total = 0.0
         for b in self.B:
             w = _matvec(b, twist)
-            total = total + w / np.sqrt(np.sum(twist * w, axis=-1))[..., None]
+            total = total + w / np.asarray(np.sqrt(np.sum(twist * w, axis=-1)))[..., None]
         return total
 
     def boundary_points(self, n_points: int = 800) -> np.ndarray:
@@ -250,60 +271,91 @@ class GraspLimitSurface:
 
         The minimum value is 1/gauge(f). h is a norm, so its restriction to the plane
         u . f = 1 is smooth and strictly convex; damped Newton converges in a handful of
-        iterations from u = f/|f|^2.
+        iterations from the minimiser of the quadratic surrogate sqrt(u^T Bq u). Each row
+        is solved for its unit direction (gauge(f) = |f| gauge(f/|f|)), so tiny wrenches
+        converge like large ones; converged rows leave the active set. Zero rows get
+        gauge 0 and a zero normal.
         """
         f = np.atleast_2d(np.asarray(f, dtype=float))
+        zero_rows = ~np.any(f != 0.0, axis=1)
+        if np.any(zero_rows):
+            # gauge(0) = 0 with no maximiser; solving them would stall the all-rows
+            # convergence test below for max_iterations x 30 line-search steps.
+            gauge = np.zeros(f.shape[0])
+            normal = np.zeros_like(f)
+            iterations = 0
+            if not np.all(zero_rows):
+                sub = self.solve_gauge(f[~zero_rows], tol=tol, max_iterations=max_iterations)
+                gauge[~zero_rows], normal[~zero_rows] = sub.gauge, sub.normal
+                iterations = sub.iterations
+            return GaugeResult(gauge=gauge, normal=normal, iterations=iterations)
         fs = f / self.scale  # scaled coordinates: u = u~/s, so u . f = u~ . (f/s)
-        norm2 = np.sum(fs * fs, axis=1)
-        zero = norm2 == 0.0
-        norm2 = np.where(zero, 1.0, norm2)
-        u0 = fs / norm2[:, None]
+        # The gauge is positively homogeneous and its maximiser does not depend on |f|:
+        # solve for the unit direction so Newton sees an O(1) problem for any |f|.
+        size = np.sqrt(np.sum(fs * fs, axis=1))
+        fhat = fs / size[:, None]
+        # Start at the minimiser of the quadratic surrogate on the plane u . fhat = 1.
+        w0 = np.einsum("ij,nj->ni", self._Bq_inv, fhat)  # not matmul (BLAS threads: see Gamma)
+        u0 = w0 / np.sum(w0 * fhat, axis=1)[:, None]
         # Orthonormal basis P (N, 3, 2) of the plane orthogonal to fs.
-        fhat = fs / np.sqrt(norm2)[:, None]
         helper = np.where(np.abs(fhat[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
         e1 = helper - np.sum(helper * fhat, axis=1)[:, None] * fhat
         e1 /= np.linalg.norm(e1, axis=1)[:, None]
         e2 = np.cross(fhat, e1)
         basis = np.stack([e1, e2], axis=2)
-        z = np.zeros((f.shape[0], 2))
         bs = self._Bs
+
+        def h_only(u):
+            bu = np.einsum("nij,kj->kni", bs, u)  # (N, n, 3)
+            return np.sum(np.sqrt(np.maximum(np.sum(bu * u[:, None, :], axis=2), 1e-300)), 1)
 
         def h_grad_hess(u):
             bu = np.einsum("nij,kj->kni", bs, u)  # (N, n, 3)
             s = np.sqrt(np.maximum(np.sum(bu * u[:, None, :], axis=2), 1e-300))  # (N, n)
             h = np.sum(s, axis=1)
             grad = np.sum(bu / s[:, :, None], axis=1)
-            hess = np.sum(
-                bs[None] / s[:, :, None, None]
-                - np.einsum("kni,knj->knij", bu, bu) / (s**3)[:, :, None, None],
-                axis=1,
+            hess = np.einsum("kn,nij->kij", 1.0 / s, bs) - np.einsum(
+                "kni,knj->kij", bu, bu / (s**3)[:, :, None]
             )
             return h, grad, hess
 
-        iterations = 0
         u = u0.copy()
         h, grad, hess = h_grad_hess(u)
+        # Newton on the rows not yet converged (active set), Armijo backtracking on h only.
+        active = np.arange(f.shape[0])
+        iterations = 0
         for iterations in range(1, max_iterations + 1):  # noqa: B007 (reported)
-            g2 = np.einsum("nij,ni->nj", basis, grad)
-            h2 = np.einsum("nia,nij,njb->nab", basis, hess, basis)
+            pa = basis[active]
+            g2 = np.einsum("nij,ni->nj", pa, grad)
+            h2 = np.einsum("nia,nij,njb->nab", pa, hess, pa)
             step = -np.linalg.solve(h2 + 1e-15 * np.eye(2)[None], g2[..., None])[..., 0]
             decrement = -np.sum(g2 * step, axis=1)
-            if np.all(decrement <= tol * np.maximum(h, 1e-300)):
+            done = decrement <= tol * np.maximum(h[active], 1e-300)
+            if np.any(done):
+                # Converged rows take their last (full) Newton step: the decrement test
+                # bounds the error of u* by ~sqrt(tol); one more step squares it.
+                finished = active[done]
+                u[finished] += np.einsum("nij,nj->ni", pa[done], step[done])
+                h[finished] = h_only(u[finished])
+            if np.all(done):
                 break
-            t = np.ones(f.shape[0])
+            keep = ~done
+            active, pa, step, decrement = active[keep], pa[keep], step[keep], decrement[keep]
+            t = np.ones(active.size)
+            trial = np.arange(active.size)
             for _ in range(30):
-                u_try = u0 + np.einsum("nij,nj->ni", basis, z + t[:, None] * step)
-                h_try, _, _ = h_grad_hess(u_try)
-                bad = h_try > h - 0.25 * t * decrement
+                u_try = u[active[trial]] + np.einsum("nij,nj->ni", pa[trial],
+                                                     t[trial, None] * step[trial])
+                bad = h_only(u_try) > h[active[trial]] - 0.25 * t[trial] * decrement[trial]
                 if not np.any(bad):
                     break
-                t = np.where(bad, 0.5 * t, t)
-            z = z + t[:, None] * step
-            u = u0 + np.einsum("nij,nj->ni", basis, z)
-            h, grad, hess = h_grad_hess(u)
-        gauge = np.where(zero, 0.0, 1.0 / h)
+                trial = trial[bad]
+                t[trial] *= 0.5
+            u[active] = u[active] + np.einsum("nij,nj->ni", pa, t[:, None] * step)
+            h_a, grad, hess = h_grad_hess(u[active])
+            h[active] = h_a
+        gauge = size / h
         normal = (u / h[:, None]) / self.scale  # back to unscaled twist coordinates
-        normal[zero] = 0.0
         return GaugeResult(gauge=gauge, normal=normal, iterations=iterations)
 
     def gauge(self, f):
@@ -326,3 +378,15 @@ class GraspLimitSurface:
     def contains(self, f) -> np.ndarray:
         """True where the grasp can resist the wrench f without sliding (gauge < 1)."""
         return _values(self.gauge(f)) < 1.0
+
+    def gauge_upper_bound(self, f) -> np.ndarray:
+        """sqrt(f^T (sum_i B_i)^-1 f) >= gauge(f), cheap (no Newton), for float f (N, 3).
+
+        By the triangle inequality h(u) = sum_i |B_i^1/2 u| >= |[B_i^1/2 u]_i| =
+        sqrt(u^T (sum_i B_i) u), so the GLS contains the ellipsoid with that support
+        function; the gauge of a set is at most that of a subset. Equal for one contact.
+        A bound < 1 proves sticking without solving for the gauge.
+        """
+        f = np.atleast_2d(np.asarray(f, dtype=float)) / self.scale
+        w = np.einsum("ij,nj->ni", self._bsum_inv, f)
+        return np.sqrt(np.maximum(np.sum(f * w, axis=1), 0.0))

@@ -9,7 +9,8 @@ All are dataclasses that validate themselves on construction and after loading f
 YAML (``pydrake.common.yaml``; unknown keys are errors). Units are SI.
 """
 
-from __future__ import annotations
+# No ``from __future__ import annotations`` here: pydrake's yaml_load_typed and
+# yaml_dump_typed read ``dataclasses.fields(...).type`` and need real types, not strings.
 
 import dataclasses
 import math
@@ -157,7 +158,7 @@ class ArmLimits:
                     "to stop)"
                 )
 
-    def scaled(self, factor: float) -> ArmLimits:
+    def scaled(self, factor: float) -> "ArmLimits":
         """Velocity and acceleration limits scaled by ``factor`` (positions unchanged)."""
         check_in_range("factor", factor, 0.0, 1.0, low_open=True)
         return ArmLimits(
@@ -193,7 +194,7 @@ class SpringGraspParams:
         self.validate()
 
     @classmethod
-    def initial_guess(cls) -> SpringGraspParams:
+    def initial_guess(cls) -> "SpringGraspParams":
         """Table 5.1's "initial guess" column (the identification's starting point)."""
         return cls(
             mu=0.24,

@@ -337,6 +337,9 @@ class PinchGrasp:
 
     def friction_wrench(self, p_rel, v):
         """Gamma_1(v) + Gamma_2(v) in F+ for p_rel (..., 2) and v (..., 3), Eq. (4.10)."""
+        if (isinstance(p_rel, np.ndarray) and isinstance(v, np.ndarray) and p_rel.shape == (2,)
+                and v.shape == (3,) and p_rel.dtype == float and v.dtype == float):
+            return self._friction_wrench_single(p_rel, v)
         px, py = p_rel[..., 0], p_rel[..., 1]
         gamma = np.sqrt(px * px + py * py)
         safe = np.where(gamma > 0, gamma, 1.0)
@@ -362,3 +365,27 @@ class PinchGrasp:
         fx = sy * total_xp + cy * total_yp
         fy = -cy * total_xp + sy * total_yp
         return np.stack([fx, fy, total_m], axis=-1)
+
+    def _friction_wrench_single(self, p_rel, v):
+        """The same closed form on Python floats: one sample costs ~3 us instead of ~30 us
+        of numpy scalar overhead (the simulator's right-hand side calls it thousands of
+        times)."""
+        px, py = float(p_rel[0]), float(p_rel[1])
+        vx, vy, w = float(v[0]), float(v[1]), float(v[2])
+        gamma = math.hypot(px, py)
+        cy, sy = (px / gamma, py / gamma) if gamma > 0 else (0.0, 1.0)
+        unit = math.hypot(cy, sy)  # != 1 when p_rel is denormal (few significant bits)
+        cy, sy = cy / unit, sy / unit
+        vxp = sy * vx - cy * vy
+        vyp = cy * vx + sy * vy
+        total_xp = total_yp = total_m = 0.0
+        for i, kappa in ((0, 0.0), (1, self._kappa_per_gamma * gamma)):
+            a, b = float(self._s1_sq[i]), float(self._s3_sq[i])
+            wxp = a * (vxp + kappa * w)
+            wyp = a * vyp
+            wm = a * kappa * vxp + (a * kappa * kappa + b) * w
+            norm = math.sqrt(vxp * wxp + vyp * wyp + w * wm)
+            total_xp += wxp / norm
+            total_yp += wyp / norm
+            total_m += wm / norm
+        return np.array([sy * total_xp + cy * total_yp, -cy * total_xp + sy * total_yp, total_m])

@@ -20,6 +20,7 @@ After the hand motion ends the hand is held still until the object sticks.
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import enum
 from collections.abc import Callable
@@ -57,21 +58,59 @@ class HandMotion:
 
     @classmethod
     def from_trajectory(cls, trajectory, *, breaks=()) -> HandMotion:
-        """Wrap a 3-row ``PiecewisePolynomial`` of [x, y, theta] (e.g. ``plan.q_hand``)."""
-        d1 = trajectory.derivative(1)
-        d2 = trajectory.derivative(2)
+        """Wrap a 3-row ``PiecewisePolynomial`` of [x, y, theta] (e.g. ``plan.q_hand``).
+
+        The segment polynomials are copied once into a coefficient array and evaluated
+        with numpy (Horner-free power sums, vectorised over t); this equals
+        ``trajectory.value`` and its derivatives (right-continuous at breaks, like Drake)
+        at a fraction of the per-sample Python cost.
+        """
+        if trajectory.rows() != 3 or trajectory.cols() != 1:
+            raise ValueError(
+                f"trajectory has shape ({trajectory.rows()}, {trajectory.cols()}), expected "
+                "(3, 1) rows [x, y, theta]"
+            )
+        knots = np.asarray(trajectory.get_segment_times(), dtype=float)
+        n_seg = trajectory.get_number_of_segments()
+        degree = max(trajectory.getSegmentPolynomialDegree(s) for s in range(n_seg))
+        order = max(degree, 2) + 1
+        coeffs = np.zeros((n_seg, 3, order))  # ascending powers of tau = t - knots[s]
+        for seg in range(n_seg):
+            for row in range(3):
+                c = np.asarray(trajectory.getPolynomial(seg, row, 0).GetCoefficients())
+                coeffs[seg, row, : c.size] = c
+        k = np.arange(order, dtype=float)
+        d1 = np.zeros_like(coeffs)
+        d1[..., :-1] = coeffs[..., 1:] * k[1:]
+        d2 = np.zeros_like(coeffs)
+        d2[..., :-1] = d1[..., 1:] * k[1:]
+        stacked = np.stack([coeffs, d1, d2], axis=1)  # (n_seg, 3 derivatives, 3 rows, order)
+
+        knot_list = knots.tolist()
 
         def evaluate(t):
-            q = np.array([trajectory.value(ti).ravel() for ti in t])
-            qd = np.array([d1.value(ti).ravel() for ti in t])
-            qdd = np.array([d2.value(ti).ravel() for ti in t])
-            return q, qd, qdd
+            if t.size == 1:  # one sample (the integrator's right-hand side): no einsum
+                seg = min(max(bisect.bisect_right(knot_list, float(t[0])) - 1, 0), n_seg - 1)
+                tau = float(t[0]) - knot_list[seg]
+                values = np.dot(stacked[seg], tau ** k)[:, None, :]
+            else:
+                seg = np.minimum(np.maximum(np.searchsorted(knots, t, side="right") - 1, 0),
+                                 n_seg - 1)
+                powers = (t - knots[seg])[:, None] ** k
+                values = np.einsum("ndrk,nk->dnr", stacked[seg], powers)
+            return values[0], values[1], values[2]
 
         return cls(evaluate, trajectory.start_time(), trajectory.end_time(), tuple(breaks))
 
     def __call__(self, t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        inside = np.clip(t, self.start, self.end)
+        if t.size == 1:  # scalar fast path: Python comparisons instead of array ops
+            ti = float(t[0])
+            q, qd, qdd = self.evaluate_inside(np.array([min(max(ti, self.start), self.end)]))
+            if self.start <= ti <= self.end:
+                return q, qd, qdd
+            return q, np.zeros_like(qd), np.zeros_like(qdd)
+        inside = np.minimum(np.maximum(t, self.start), self.end)  # np.clip costs ~5 us more
         q, qd, qdd = self.evaluate_inside(inside)
         outside = (t < self.start) | (t > self.end)
         qd = np.where(outside[:, None], 0.0, qd)
@@ -181,7 +220,11 @@ def simulate_pinch(
         extra = [b for b in hand.breaks if t_start < b < t_limit]
         grid = np.unique(np.concatenate([grid, extra, [t_limit]]))
         f_body, qo, qod, qf = required_wrench_body(grid, r_B)
-        gauge = gls.gauge(f_body)
+        # Newton only where the cheap inner-ellipsoid bound cannot prove sticking.
+        gauge = gls.gauge_upper_bound(f_body)
+        check = gauge >= 1.0
+        if np.any(check):
+            gauge[check] = gls.gauge(f_body[check])
         over = np.nonzero(gauge >= 1.0)[0]
         if over.size == 0:
             return None, grid, qo, qod, qf
