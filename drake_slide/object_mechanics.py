@@ -18,9 +18,11 @@ nearest face (the max-d program of Sec. 5.7.3.2 has this closed form for fixed
 contacts). :func:`theorem3_bound` is Theorem 3's ``beta >= eps |W-hat^+ 1|`` and
 :func:`worst_case_beta_bound` the exact worst case of Eq. (5.35) over the box
 ``|dw_c| <= eps``: ``beta_k >= eps sum_j |(W-hat^+)_kj|``. The thesis' scalar bound is
-*not* sufficient in general (when a row of W-hat^+ has entries of both signs; a test
-shows a box corner that breaks it); the row-wise bound is, for the particular correction
-``d beta = -W-hat^+ dw_c`` of Eq. (5.33).
+*not* sufficient in general: when a row of W-hat^+ has entries of both signs a box
+corner can break it (a test shows one for W-hat = [e1, e2, e3, -(e1 + e2 + e3)]); the
+row-wise bound is, for the particular correction ``d beta = -W-hat^+ dw_c`` of Eq.
+(5.33). For the extruded object's table contacts the scalar bound happens to be the
+larger (the torque rows dominate |W-hat^+ 1|), so there Theorem 3 is conservative.
 
 :func:`in_wrench_cone_by_enumeration` is an independent brute-force membership test
 (enumerating the basic solutions of ``W-hat beta = w``) used to check the LPs.

@@ -66,7 +66,8 @@ def fcmap_figure(fcmap, *, curve=None, plan=None, start=None, goal=None):
     ax.set_xlabel("$y_{f1}^{\\mathcal{B}}$ [m]")
     ax.set_ylabel("$y_{f2}^{\\mathcal{B}}$ [m]")
     ax.set_title(f"FCmap: feasible (green) {100 * fcmap.feasible_fraction:.1f}% of the grid")
-    ax.legend(loc="upper left", fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper left", fontsize=8)
     ax.set_aspect("equal")
     fig.tight_layout()
     return fig
