@@ -1,0 +1,90 @@
+# Named scenarios of the simulated ERIN pinch station (hardware_sim/scenario.py documents
+# every field with its meaning and units; SI except fields ending in _deg).
+# Load one with hardware_sim.scenario.load_scenario(scenario_name=..., scenario_text=...).
+
+# The built-in defaults: the thesis' one-shot initial grasp r_init = [-0.011 m, -0.022 m,
+# 164 deg] (Sec. 4.7.1), simulated friction 0.19 (planner: 0.16), 500 Hz control, 360 Hz
+# vision with the delays of Sec. 3.2.1, CAF m = n = 10.
+Default: {}
+
+# The object centred between the pads (gamma = 0): no torsion-force coupling, the setting
+# of the 1-DOF template (Sec. 4.1).
+Centered:
+  initial:
+    grasp: {x: 0.0, y: 0.0, theta_deg: 180.0}
+
+# Perfect motion capture: no delay, no noise, no spikes (for isolating the physics).
+IdealVision:
+  vision:
+    processing_delay_mean: 0.0
+    processing_delay_std: 0.0
+    network_delay_mean: 0.0
+    network_delay_std: 0.0
+    spike_probability: 0.0
+    position_noise_std: 0.0
+    orientation_noise_std: 0.0
+
+# A finer pad mesh (slower; for checking that results do not depend on the mesh).
+FinePatch:
+  contact:
+    pad_resolution_hint: 0.005
+
+# Every field set to a non-default value (smoke-tested like Drake's hardware_sim).
+OneOfEverything:
+  random_seed: 7
+  simulation_duration: 0.1
+  plane_height: 1.0
+  plant_config:
+    time_step: 0.0005
+    penetration_allowance: 0.002
+    stiction_tolerance: 2.0e-6
+    contact_model: hydroelastic
+    discrete_contact_approximation: lagged
+    sap_near_rigid_threshold: 1.0
+    contact_surface_representation: polygon
+    adjacent_bodies_collision_filters: true
+  contact:
+    friction: 0.25
+    pad_hydroelastic_modulus: 2.0e6
+    pad_resolution_hint: 0.015
+    pad_hunt_crossley_dissipation: 5.0
+  initial:
+    hand: {x: 0.85, y: 0.05, theta_deg: -50.0}
+    elbow: 1
+    grasp: {x: 0.005, y: -0.01, theta_deg: 170.0}
+  controller:
+    period: 0.001
+    kp: [1000.0, 2500.0, 600.0, 500.0, 60.0, 60.0, 8.0]
+    kd: [12.0, 20.0, 5.0, 2.0, 0.5, 0.5, 0.05]
+    feedback_torque_limits: [20.0, 20.0, 15.0, 15.0, 5.0, 5.0, 5.0]
+    feedforward: true
+  vision:
+    rate: 240.0
+    processing_delay_mean: 0.3e-3
+    processing_delay_std: 0.1e-3
+    network_delay_mean: 0.1e-3
+    network_delay_std: 1.0e-3
+    spike_probability: 0.01
+    spike_delay_min: 2.0e-3
+    spike_delay_max: 15.0e-3
+    position_noise_std: 0.3e-3
+    orientation_noise_std: 0.003
+    occlusions:
+      - {start: 0.05, end: 0.06}
+  filter:
+    period: 0.001
+    m: 12
+    n: 8
+    max_age: 0.04
+  executor:
+    initial_settle_time: 0.02
+    approach_max_velocity: 0.2
+    approach_max_acceleration: 0.5
+    settle_time: 0.05
+    grasp_loss_tilt_deg: 15.0
+    grasp_loss_height: 0.004
+    grasp_check_period: 0.01
+  visualization:
+    meshcat: false
+    replay_html: ""
+    publish_period: 0.05
