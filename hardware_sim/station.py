@@ -378,11 +378,12 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
     ]
     sensor = builder.AddSystem(MotionCaptureSensor(
         plant=plant, bodies=tracked, config=scenario.vision, seed=scenario.random_seed,
-        update_period=scenario.filter.period))
+        update_period=scenario.filter.period,
+        sampled_plant_outputs=scenario.plant_config.use_sampled_output_ports))
     sensor.set_name("motion_capture")
     previous = plant.get_state_output_port()
     builder.Connect(previous, sensor.state_inputs[0])
-    for d in range(1, sensor.history + 1):
+    for d in range(1, sensor.holds + 1):
         hold = builder.AddNamedSystem(f"plant_state_delay_{d}", ZeroOrderHold(
             scenario.plant_config.time_step, plant.num_multibody_states()))
         builder.Connect(previous, hold.get_input_port())

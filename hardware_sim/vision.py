@@ -185,9 +185,13 @@ class MotionCaptureSensor(LeafSystem):
     marker noise; it arrives at t_k + delay_k (:class:`DelayModel`).
 
     Implementation: the system does not need an event at every camera time. Its inputs
-    are the plant state now (``plant_state``) and ``history`` earlier plant steps
-    (``plant_state_delayed_1`` ... from a chain of one-step ``ZeroOrderHold``s), enough
-    to cover one ``update_period``; every ``update_period`` (the control loop's) it
+    are the plant state now (``plant_state``) and the outputs of a chain of one-step
+    ``ZeroOrderHold``s fed by it (``plant_state_hold_1`` ...), which hold the states of
+    the ``history`` previous plant steps, enough to cover one ``update_period``. With
+    ``sampled_plant_outputs`` (``MultibodyPlantConfig.use_sampled_output_ports``, the
+    default) the plant's step is applied before a hold samples it at the same instant, so
+    the first hold repeats the current state and the chain has one hold more. Every
+    ``update_period`` (the control loop's) it
     stores the frames captured since its last update, and its ``frames`` output, computed
     on demand, returns the stored frames that have arrived by the context time together
     with any captured since the last update. So each camera frame is exact, and the
@@ -198,7 +202,7 @@ class MotionCaptureSensor(LeafSystem):
     """
 
     def __init__(self, *, plant, bodies: list[TrackedBody], config: VisionConfig, seed: int,
-                 update_period: float, keep: float = 0.1):
+                 update_period: float, sampled_plant_outputs: bool, keep: float = 0.1):
         super().__init__()
         config.validate("vision")
         time_step = plant.time_step()
@@ -216,6 +220,9 @@ class MotionCaptureSensor(LeafSystem):
         self._rate = config.rate
         self._dt = time_step
         self.history = int(math.ceil(update_period / time_step - 1e-9))
+        # Index of the hold that carries the state of o steps ago is o + shift (o >= 1).
+        self._shift = 1 if sampled_plant_outputs else 0
+        self.holds = self.history + self._shift
         self._occlusions = [(iv.start, iv.end) for iv in config.occlusions]
         self._plant = plant
         self._fk_context = plant.CreateDefaultContext()
@@ -224,8 +231,8 @@ class MotionCaptureSensor(LeafSystem):
         self._frame_cache: dict[int, tuple[np.ndarray, MocapFrame]] = {}
         n = plant.num_multibody_states()
         self.state_inputs = [self.DeclareVectorInputPort("plant_state", n)]
-        for d in range(1, self.history + 1):
-            self.state_inputs.append(self.DeclareVectorInputPort(f"plant_state_delayed_{d}", n))
+        for d in range(1, self.holds + 1):
+            self.state_inputs.append(self.DeclareVectorInputPort(f"plant_state_hold_{d}", n))
         self._frames_index = self.DeclareAbstractState(AbstractValue.Make(_Frames((), -1)))
         self.DeclarePeriodicUnrestrictedUpdateEvent(update_period, 0.0, self._update)
         self.frames_output = self.DeclareAbstractOutputPort(
@@ -257,7 +264,7 @@ class MotionCaptureSensor(LeafSystem):
                     f"camera frame {index} at t = {t_k:.6f} s needs the plant state from "
                     f"{offset} steps ago; the sensor keeps {self.history} (updates missed?)"
                 )
-            x = self.state_inputs[offset].Eval(context)
+            x = self.state_inputs[offset + self._shift if offset else 0].Eval(context)
             frames.append(self._frame(index, t_k, x))
         return frames
 
