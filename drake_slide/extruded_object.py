@@ -9,7 +9,7 @@ smooth parabolic sides that are vertical at a waist and flare out above and belo
     right side (finger 2):  x_2(y) =   a + k_2 (y - y_w)^2,
 
 with a = 0.04 m, waist height y_w = 0.13 m, k_1 = 1.59 /m, k_2 = 1.958 /m, h = 0.2 m,
-a flat base on the table (y = 0, 13.4 cm wide) and a cap tangent to both sides at y = h.
+a flat base on the table (y = 0, 14.0 cm wide) and a cap tangent to both sides at y = h.
 Frame B has its origin on the table below the waist's centre, x to the right, y up; the
 object is stationary and B coincides with the world frame W.
 
@@ -23,7 +23,7 @@ Why this shape:
 * *S and G meaningful.* With Table 5.1's fingers (rest points 2.6 cm apart, so the
   object's width compresses both springs by ~4 cm), mu_e = 1 and 10.1 N weight, both S
   and G are inside the FCmap's feasible region (robustness d = 0.058 and 0.054, the most
-  robust curve has d ~ 0.070): S lies on the most robust curve, G 2 cm off it. The
+  robust curve has d ~ 0.070): S is 0.7 mm above the most robust curve, G 2 cm below it. The
   flare below the waist widens the base (tipping resistance) and tilts the lower
   normals down, so the low, unequal contacts of G still push the object into the table.
 * *Identifiable from the thesis' experiment.* The normals turn through the vertical

@@ -492,7 +492,8 @@ def identify_spring_parameters(
     MathematicalProgram QPs (Gauss-Newton Hessian of the iteratively reweighted
     pseudo-Huber cost, the gauge constraint, the parameter box and the trust region;
     solved by Clarabel); or "snopt": the whole problem as one MathematicalProgram solved
-    by SNOPT (quasi-Newton; same minimiser, several times slower).
+    by SNOPT (quasi-Newton on finite-difference gradients; same minimiser, but 452 s
+    against 13 s for the 5000-sample experiment on a 2-core machine).
     ``stride``: simulate every stride-th sample; ``huber_delta``: pseudo-Huber width [m];
     ``smoothing_window``: Savitzky-Golay window for the hand path [s]; ``fd_step``:
     finite-difference step in scaled units.
