@@ -20,6 +20,7 @@ so machine noise hits both.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -27,6 +28,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_slide.bench import BenchResult, compare, register
+from hardware_sim.controller import joint_reference
+from hardware_sim.hand_motion import plan_from_hand_motion, velocity_pulse_hand_motion
+from hardware_sim.models import exact_arm3r
 from hardware_sim.scenario import Scenario, load_scenario
 from hardware_sim.station import build_bare_plant, build_station
 
@@ -124,13 +128,32 @@ def _describe(result: BenchResult, timer: StationTimer) -> BenchResult:
     return result
 
 
-_TIMERS: dict[bool, StationTimer] = {}
+_TIMERS: dict[tuple, StationTimer] = {}
+_WALL: dict[bool, BenchResult] = {}
 
 
 def _hold_timer(quick: bool) -> StationTimer:
-    if quick not in _TIMERS:
-        _TIMERS[quick] = StationTimer(load_scenario(), horizon=0.3 if quick else 1.0)
-    return _TIMERS[quick]
+    key = ("hold", quick)
+    if key not in _TIMERS:
+        _TIMERS[key] = StationTimer(load_scenario(), horizon=0.3 if quick else 1.0)
+    return _TIMERS[key]
+
+
+def _slide_reference(station, simulator) -> None:
+    """Make the next run a sharp hand motion that slides the object (Sec. 4.1 style)."""
+    scenario = station.scenario
+    t0 = simulator.get_context().get_time()
+    angle = math.radians(120.0)
+    motion = velocity_pulse_hand_motion(
+        start=station.hand_pose(simulator.get_context()),
+        direction=[math.cos(angle), math.sin(angle)], peak_speed=0.5, rise_time=0.04,
+        fall_time=0.04, hold_before=0.02, hold_after=0.2)
+    plan = plan_from_hand_motion(motion, r_f_B=scenario.initial.grasp.r_f_B,
+                                 arm=exact_arm3r())
+    q_now = station.controller.reference.value(t0)[:, 0]
+    station.controller.set_reference(joint_reference(
+        t0=t0, q_now=q_now, q_start=q_now, approach_duration=0.0, joint_q=plan.joint_q,
+        hold=q_now))
 
 
 @register("station.rtf", "station real-time factor with patch contact (target RTF >= 1)")
@@ -138,6 +161,19 @@ def bench_station_rtf(quick: bool) -> BenchResult:
     timer = _hold_timer(quick)
     result = _pair("station.rtf", f"station holding the grasp, wall s per simulated s "
                    f"({timer.horizon:g} s runs)", timer, quick)
+    _WALL[quick] = result
+    return _describe(result, timer)
+
+
+@register("station.rtf_sliding", "station real-time factor while the object slides")
+def bench_station_rtf_sliding(quick: bool) -> BenchResult:
+    key = ("slide", quick)
+    if key not in _TIMERS:
+        _TIMERS[key] = StationTimer(load_scenario(scenario_name="Centered"), horizon=0.3,
+                                    prepare=_slide_reference)
+    timer = _TIMERS[key]
+    result = _pair("station.rtf_sliding", "station during a sharp hand motion (the object "
+                   "slides ~mm), wall s per simulated s (0.3 s runs)", timer, quick)
     return _describe(result, timer)
 
 
@@ -145,16 +181,16 @@ def bench_station_rtf(quick: bool) -> BenchResult:
           "(target <= 10 %)")
 def bench_station_overhead(quick: bool) -> BenchResult:
     timer = _hold_timer(quick)
-    if not timer.cpu["station"]:
-        _pair("station.rtf", "", timer, quick)
+    if quick not in _WALL:
+        _WALL[quick] = _pair("station.rtf", "", timer, quick)
+    wall = _WALL[quick]
     station = np.array(timer.cpu["station"])
     bare = np.array(timer.cpu["bare"])
     n = min(len(station), len(bare))
     ratios = 100.0 * (station[:n] / bare[:n] - 1.0)
-    wall = 100.0 * (timer.cpu_per_second("station") / timer.cpu_per_second("bare") - 1.0)
     return BenchResult(
         name="station.overhead",
-        description="station CPU time over the bare plant's (replay), in percent",
+        description="station CPU time over the bare plant's (torque replay), in percent",
         unit="%",
         median=float(np.median(ratios)),
         p25=float(np.percentile(ratios, 25)),
@@ -165,7 +201,8 @@ def bench_station_overhead(quick: bool) -> BenchResult:
         baseline_p75=0.0,
         limit=10.0,
         repeats=n,
-        extra={"overhead of the medians [%]": round(wall, 1),
+        extra={"overhead in wall time [%]": round(
+                   100.0 * (wall.median / wall.baseline_median - 1.0), 1),
                "station CPU s per simulated s": round(timer.cpu_per_second("station"), 4),
                "bare plant CPU s per simulated s": round(timer.cpu_per_second("bare"), 4)},
     )

@@ -143,7 +143,7 @@ SPRING_STIFFNESS = 20.0
 GRAVITY = 9.81  # Drake's default gravity [m/s^2]
 # Pad contact defaults (the station's scenario may override them at build time).
 PAD_HYDROELASTIC_MODULUS = 1.0e6  # [Pa]
-PAD_RESOLUTION_HINT = 0.01  # [m]
+PAD_RESOLUTION_HINT = 0.02  # [m] (chosen for real time; see scenario.ContactConfig)
 PAD_HUNT_CROSSLEY_DISSIPATION = 3.0  # [s/m]
 DEFAULT_FRICTION = 0.19  # [-], the station's "true" friction (see scenario.py)
 

@@ -66,9 +66,11 @@ class ContactConfig:
     friction: float = 0.19
     # Hydroelastic modulus of the compliant pads [Pa] (the plate is rigid).
     pad_hydroelastic_modulus: float = 1.0e6
-    # Tetrahedral mesh resolution hint of the compliant pads [m]; coarser is faster
-    # (see ``drake-slide bench --only 'station.*'`` for the measured trade-off).
-    pad_resolution_hint: float = 0.01
+    # Tetrahedral mesh resolution hint of the compliant pads [m]. Measured on 2 cores:
+    # 0.02 runs the station at about real time (CPU) and slides within 0.2 % of the
+    # 1-DOF Coulomb estimate; 0.01 and 0.005 give the same slip to 0.05 % at 1.6x and
+    # 2.5x the cost (``drake-slide bench --only 'station.*'``, scenario FinePatch).
+    pad_resolution_hint: float = 0.02
     # Hunt-Crossley dissipation of the pads [s/m].
     pad_hunt_crossley_dissipation: float = 3.0
 
@@ -240,6 +242,10 @@ class FilterConfig:
     n: int = 10
     # An estimate more than this after the newest sample is flagged stale [s].
     max_age: float = 0.05
+    # Also filter the hand's motion-capture samples (ports hand.*). Off by default: the
+    # thesis measured the hand by the encoders and forward kinematics (Sec. 4.7.1), and
+    # a second filter costs ~3 % of real time [-].
+    estimate_hand: bool = False
 
     def validate(self, path: str) -> None:
         check_in_range(f"{path}.period", self.period, 1e-4, 0.1)

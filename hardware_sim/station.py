@@ -12,7 +12,7 @@ The diagram, built as a straight line of configuration steps from a
    the plate, gamma <= gamma_max of Eq. B.12).
 3. The WAM joint controller at 500 Hz (``hardware_sim.controller``) with its control
    model (the plant without the object).
-4. The motion capture (360 Hz, delays of Sec. 3.2.1, marker noise) and the CAF
+4. The motion capture (360 Hz frames, delays of Sec. 3.2.1, marker noise) and the CAF
    estimator at 500 Hz (``hardware_sim.vision``) for the object and the hand.
 5. Simulation-only ground truth ("cheat" ports), loggers, Meshcat.
 
@@ -27,8 +27,10 @@ Exported ports, named ``<model>.<signal>``; the joint reference is set with
 ``object.pose_measured``         newest raw motion-capture sample received (6)
 ``object.estimate``              estimator state, see ``vision.ESTIMATE_LAYOUT`` (18)
 ``object.stale``                 1 when no sample for ``filter.max_age`` (1)
-``hand.*``                       the same four for the finger contact frame (pad centre)
-``mocap.frames``                 abstract tuple of arrived ``vision.MocapFrame``
+``hand.*``                       the same four for the finger contact frame (pad centre),
+                                 with ``filter.estimate_hand``
+``mocap.frames_captured``        camera frames (``vision.MocapFrame``, stamped with their
+                                 arrival time) captured since the last control tick
 ``object.pose_true``             CHEAT (simulation only): true object pose (6)
 ``hand.pose_true``               CHEAT (simulation only): true pad-centre pose (6)
 ``grasp.r_f_B_true``             CHEAT (simulation only): true r_f^B [m, m, rad] (3)
@@ -378,19 +380,20 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
     ]
     sensor = builder.AddSystem(MotionCaptureSensor(
         plant=plant, bodies=tracked, config=scenario.vision, seed=scenario.random_seed,
-        update_period=scenario.filter.period,
+        window=scenario.filter.period,
         sampled_plant_outputs=scenario.plant_config.use_sampled_output_ports))
     sensor.set_name("motion_capture")
     previous = plant.get_state_output_port()
     builder.Connect(previous, sensor.state_inputs[0])
     for d in range(1, sensor.holds + 1):
-        hold = builder.AddNamedSystem(f"plant_state_delay_{d}", ZeroOrderHold(
+        hold = builder.AddNamedSystem(f"plant_state_hold_{d}", ZeroOrderHold(
             scenario.plant_config.time_step, plant.num_multibody_states()))
         builder.Connect(previous, hold.get_input_port())
         builder.Connect(hold.get_output_port(), sensor.state_inputs[d])
         previous = hold.get_output_port()
+    estimated = list(TRACKED) if scenario.filter.estimate_hand else ["object"]
     estimator = builder.AddSystem(CafEstimator(body_names=list(TRACKED),
-                                               config=scenario.filter))
+                                               config=scenario.filter, estimated=estimated))
     estimator.set_name("caf_estimator")
     builder.Connect(sensor.frames_output, estimator.frames_input)
 
@@ -408,7 +411,7 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
         sinks["wam_desired"] = LogVectorOutput(
             controller.diagram.GetOutputPort("state_desired"), builder,
             scenario.controller.period)
-        for name in TRACKED:
+        for name in estimated:
             sinks[f"{name}.estimate"] = LogVectorOutput(
                 estimator.GetOutputPort(f"{name}.estimate"), builder, scenario.filter.period)
         for key, sink in sinks.items():
@@ -426,11 +429,11 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
     builder.ExportOutput(plant.get_state_output_port(models.wam), "wam.state_measured")
     builder.ExportOutput(controller.diagram.GetOutputPort("state_desired"), "wam.state_desired")
     builder.ExportOutput(controller.diagram.GetOutputPort("torque"), "wam.torque_commanded")
-    for name in TRACKED:
+    for name in estimated:
         for signal in ("pose_estimated", "pose_measured", "estimate", "stale"):
             builder.ExportOutput(estimator.GetOutputPort(f"{name}.{signal}"),
                                  f"{name}.{signal}")
-    builder.ExportOutput(sensor.frames_output, "mocap.frames")
+    builder.ExportOutput(sensor.frames_output, "mocap.frames_captured")
     for port in ("object.pose_true", "hand.pose_true", "grasp.r_f_B_true"):
         builder.ExportOutput(truth.GetOutputPort(port), port)
     builder.ExportOutput(plant.get_state_output_port(), "plant.state")

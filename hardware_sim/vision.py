@@ -1,18 +1,17 @@
 """Motion capture with transport delay (Sec. 3.2.1) and the CAF estimator (Sec. 3.3).
 
-:class:`MotionCaptureSensor` samples the poses of tracked bodies at the camera rate
-(360 Hz), adds marker noise, and gives every frame a random transport delay (processing
-+ network + a rare spike, :class:`DelayModel`). Frames live in the sensor's abstract
-state as ``(t_arrival, t_sample, ...)`` records; its ``frames`` output is computed on
-demand and returns the frames that have *arrived* by the context time, in arrival order.
-This models variable delay exactly, including out-of-order arrival after a spike
-(Drake has no variable-delay system; see shared/notes/drake-notes.md).
+:class:`MotionCaptureSensor` is the Vision PC side: camera frames at 360 Hz carrying
+the tracked poses of the object and the hand at their capture times, plus marker noise,
+each stamped with the time it will arrive at the WAM PC after a random transport delay
+(processing + network + a rare spike, :class:`DelayModel`).
 
-:class:`CafEstimator` is the WAM PC's 500 Hz side (Fig. 3.3-3.4): at each tick it takes
-the frames that arrived since the previous tick, stamps them with their *receive* time
-(the WAM PC cannot know the capture time, Sec. 3.2.1), adds them to one
-:class:`drake_slide.caf.ConstantAccelerationFilter` per body, and predicts the pose at
-the tick time. It also keeps the newest raw sample it received, for comparison.
+:class:`CafEstimator` is the WAM PC's 500 Hz side (Fig. 3.3-3.4) and the network in
+front of it: at each tick it takes the frames captured since the previous tick, holds
+them until their arrival time, passes the ones that have arrived, in arrival order and
+stamped with their *receive* time (the WAM PC cannot know the capture time, Sec. 3.2.1),
+to one :class:`drake_slide.caf.ConstantAccelerationFilter` per body, and predicts the
+pose at the tick time. A frame held up by a spike therefore reaches the filter after
+newer ones, as on the real testbed. It also keeps the newest raw sample received.
 
 Random draws are a pure function of (seed, frame index): the same seed gives the same
 delays and noise however the simulation is stepped, copied or restarted.
@@ -22,12 +21,12 @@ Poses are 6-vectors [x, y, z, roll, pitch, yaw] [m, rad] (``drake_slide.caf``).
 
 from __future__ import annotations
 
-import bisect
 import copy
 import math
 from typing import NamedTuple
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import BodyIndex
@@ -52,8 +51,22 @@ _STREAM = 36  # stream id of the vision draws within the scenario seed
 
 
 def pose6(X: RigidTransform) -> np.ndarray:
-    """[x, y, z, roll, pitch, yaw] of a pose [m, rad]."""
-    return np.concatenate([X.translation(), RollPitchYaw(X.rotation()).vector()])
+    """[x, y, z, roll, pitch, yaw] of a pose [m, rad] (Drake's RollPitchYaw convention)."""
+    return np.array(_pose6_list(X))
+
+
+def _pose6_list(X: RigidTransform) -> list:
+    """:func:`pose6` as a list of floats, in plain ``math`` (the sensor's hot path).
+
+    R = Rz(yaw) Ry(pitch) Rx(roll): pitch = asin(-R20), roll = atan2(R21, R22),
+    yaw = atan2(R10, R00) away from pitch = +-pi/2 (the plate and pads stay level), where
+    it falls back to Drake's RollPitchYaw.
+    """
+    matrix = X.GetAsMatrix34().tolist()
+    (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z) = matrix
+    if abs(r20) > 0.999999:
+        return [x, y, z, *RollPitchYaw(X.rotation()).vector().tolist()]
+    return [x, y, z, math.atan2(r21, r22), math.asin(-r20), math.atan2(r10, r00)]
 
 
 class TrackedBody(NamedTuple):
@@ -85,21 +98,6 @@ class MocapFrame:
     def __repr__(self) -> str:
         return (f"MocapFrame(index={self.index}, t_sample={self.t_sample:.6f}, "
                 f"t_arrival={self.t_arrival:.6f})")
-
-
-class _Frames:
-    """The sensor's abstract state: frames in flight or recently arrived, sorted by
-    arrival time, and the index of the newest frame captured (immutable)."""
-
-    __slots__ = ("frames", "arrivals", "last_index")
-
-    def __init__(self, frames: tuple, last_index: int):
-        self.frames = tuple(sorted(frames, key=lambda f: f.t_arrival))
-        self.arrivals = [f.t_arrival for f in self.frames]
-        self.last_index = last_index
-
-    def __deepcopy__(self, memo):
-        return self
 
 
 class DelayModel:
@@ -182,64 +180,63 @@ class MotionCaptureSensor(LeafSystem):
 
     Frame k is captured at t_k = k / rate and carries the tracked poses of the plant's
     state at t_k (exactly: a discrete plant's state is constant between its steps), plus
-    marker noise; it arrives at t_k + delay_k (:class:`DelayModel`).
+    marker noise; it is stamped with its arrival time t_k + delay_k (:class:`DelayModel`)
+    at the receiver, which holds it until then (:class:`CafEstimator`): the network.
 
-    Implementation: the system does not need an event at every camera time. Its inputs
-    are the plant state now (``plant_state``) and the outputs of a chain of one-step
-    ``ZeroOrderHold``s fed by it (``plant_state_hold_1`` ...), which hold the states of
-    the ``history`` previous plant steps, enough to cover one ``update_period``. With
-    ``sampled_plant_outputs`` (``MultibodyPlantConfig.use_sampled_output_ports``, the
-    default) the plant's step is applied before a hold samples it at the same instant, so
-    the first hold repeats the current state and the chain has one hold more. Every
-    ``update_period`` (the control loop's) it
-    stores the frames captured since its last update, and its ``frames`` output, computed
-    on demand, returns the stored frames that have arrived by the context time together
-    with any captured since the last update. So each camera frame is exact, and the
-    Python work runs at the control ticks rather than at 360 extra instants per second.
-
-    Output ``frames``: a tuple of :class:`MocapFrame` that have arrived by the context
-    time (newest arrival last), over the last ``keep`` seconds.
+    The system has no state and no events, so no Python runs at the 360 camera instants
+    per second. Its output ``frames_captured`` (computed on demand) is the tuple of
+    :class:`MocapFrame` captured in the window (t - window, t] at context time t, built
+    from the plant state now (input ``plant_state``) and the states of the ``history``
+    previous plant steps, held by a chain of ``ZeroOrderHold``s of the plant's period fed
+    by it (inputs ``plant_state_hold_1`` ...; the same period keeps their updates exactly
+    simultaneous with the plant's steps). With ``sampled_plant_outputs``
+    (``MultibodyPlantConfig.use_sampled_output_ports``, the default) the plant steps
+    before a hold samples it at the same instant, so the first hold repeats the current
+    state and the chain needs one hold more (:attr:`holds`). A receiver that reads the
+    output at periodic ticks ``window`` seconds apart, aligned with the plant's steps,
+    sees every frame exactly once (it deduplicates by index).
     """
 
     def __init__(self, *, plant, bodies: list[TrackedBody], config: VisionConfig, seed: int,
-                 update_period: float, sampled_plant_outputs: bool, keep: float = 0.1):
+                 window: float, sampled_plant_outputs: bool):
         super().__init__()
         config.validate("vision")
         time_step = plant.time_step()
         if not time_step > 0:
             raise ValueError(f"plant time_step = {time_step} breaks 'a discrete plant (> 0)'")
-        if config.period <= update_period:
-            raise ValueError(
-                f"vision.rate = {config.rate} Hz breaks 'rate < 1 / update_period = "
-                f"{1 / update_period:g} Hz' (at most one camera frame per update)"
-            )
         self.bodies = list(bodies)
         self._config = config
         self._delays = DelayModel(config, seed=seed, n_bodies=len(self.bodies))
-        self._keep = float(keep)
         self._rate = config.rate
         self._dt = time_step
-        self.history = int(math.ceil(update_period / time_step - 1e-9))
-        # Index of the hold that carries the state of o steps ago is o + shift (o >= 1).
+        self.window = float(window)
+        # Plant steps back that a frame in the window may need (0 = the current state).
+        steps = window / time_step
+        self.history = int(round(steps)) - 1 if abs(steps - round(steps)) < 1e-9 else \
+            int(math.ceil(steps))
+        self.history = max(self.history, 0)
+        # Input index of the state of o >= 1 steps ago is o + shift.
         self._shift = 1 if sampled_plant_outputs else 0
-        self.holds = self.history + self._shift
+        self.holds = self.history + self._shift if self.history else 0
         self._occlusions = [(iv.start, iv.end) for iv in config.occlusions]
         self._plant = plant
         self._fk_context = plant.CreateDefaultContext()
         self._nq = plant.num_positions()
         self._body_refs = [plant.get_body(BodyIndex(b.body_index)) for b in self.bodies]
-        self._frame_cache: dict[int, tuple[np.ndarray, MocapFrame]] = {}
+        # A free body tracked at its own frame reads its pose straight from q (quaternion
+        # and position); the others need forward kinematics.
+        self._free_starts = [
+            body.floating_positions_start()
+            if body.is_floating_base_body() and tracked.X_BF.IsExactlyIdentity() else None
+            for body, tracked in zip(self._body_refs, self.bodies)
+        ]
         n = plant.num_multibody_states()
         self.state_inputs = [self.DeclareVectorInputPort("plant_state", n)]
         for d in range(1, self.holds + 1):
             self.state_inputs.append(self.DeclareVectorInputPort(f"plant_state_hold_{d}", n))
-        self._frames_index = self.DeclareAbstractState(AbstractValue.Make(_Frames((), -1)))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(update_period, 0.0, self._update)
         self.frames_output = self.DeclareAbstractOutputPort(
-            "frames", lambda: AbstractValue.Make(()), self._calc_frames,
-            prerequisites_of_calc={self.all_input_ports_ticket(),
-                                   self.abstract_state_ticket(self._frames_index),
-                                   self.time_ticket()})
+            "frames_captured", lambda: AbstractValue.Make(()), self._calc_frames,
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.time_ticket()})
 
     @property
     def delay_model(self) -> DelayModel:
@@ -248,62 +245,56 @@ class MotionCaptureSensor(LeafSystem):
     def _occluded(self, t: float) -> bool:
         return any(start <= t <= end for start, end in self._occlusions)
 
-    def _captured(self, context, after_index: int) -> list[MocapFrame]:
-        """Frames with index > after_index captured by the context time (not stored)."""
+    def _calc_frames(self, context, output) -> None:
         t = context.get_time()
-        newest = int(math.floor(t * self._rate + 1e-9))
-        frames = []
+        rate = self._rate
+        newest = int(math.floor(t * rate + 1e-9))
+        oldest = int(math.floor((t - self.window) * rate + 1e-9)) + 1
         step_now = math.ceil(t / self._dt - 1e-9)
-        for index in range(after_index + 1, newest + 1):
-            t_k = index / self._rate
-            if self._occluded(t_k):
+        frames = []
+        for index in range(max(oldest, 0), newest + 1):
+            t_k = index / rate
+            if self._occlusions and self._occluded(t_k):
                 continue
             offset = step_now - math.ceil(t_k / self._dt - 1e-9)
             if not 0 <= offset <= self.history:
                 raise RuntimeError(
                     f"camera frame {index} at t = {t_k:.6f} s needs the plant state from "
-                    f"{offset} steps ago; the sensor keeps {self.history} (updates missed?)"
+                    f"{offset} steps ago; the sensor holds {self.history}"
                 )
             x = self.state_inputs[offset + self._shift if offset else 0].Eval(context)
             frames.append(self._frame(index, t_k, x))
-        return frames
+        output.set_value(tuple(frames))
 
     def _frame(self, index: int, t_k: float, x: np.ndarray) -> MocapFrame:
-        cached = self._frame_cache.get(index)
+        """Frame ``index`` captured at ``t_k`` from the plant state ``x`` valid then."""
         q = x[: self._nq]
-        if cached is not None and np.array_equal(cached[0], q):
-            return cached[1]
-        plant, context = self._plant, self._fk_context
-        plant.SetPositions(context, q)
-        poses = np.array([
-            pose6(plant.EvalBodyPoseInWorld(context, body) @ tracked.X_BF)
-            for body, tracked in zip(self._body_refs, self.bodies)
-        ])
-        poses += self._delays.noise(index)
-        frame = MocapFrame(index, t_k, t_k + self._delays.delay(index), poses)
-        if len(self._frame_cache) > 8:
-            self._frame_cache.clear()
-        self._frame_cache[index] = (q.copy(), frame)
-        return frame
+        poses = []
+        context = None
+        for body, tracked, start in zip(self._body_refs, self.bodies, self._free_starts):
+            if start is not None:
+                poses.append(_free_body_pose6(q[start:start + 7].tolist()))
+                continue
+            if context is None:
+                context = self._fk_context
+                self._plant.SetPositions(context, q)
+            poses.append(_pose6_list(self._plant.EvalBodyPoseInWorld(context, body)
+                                     @ tracked.X_BF))
+        noisy = np.array(poses) + self._delays.noise(index)
+        return MocapFrame(index, t_k, t_k + self._delays.delay(index), noisy)
 
-    def _update(self, context, state) -> None:
-        t = context.get_time()
-        buffer = context.get_abstract_state(self._frames_index).get_value()
-        captured = self._captured(context, buffer.last_index)
-        kept = [f for f in buffer.frames if f.t_arrival > t - self._keep]
-        last = captured[-1].index if captured else max(
-            buffer.last_index, int(math.floor(t * self._rate + 1e-9)))
-        state.get_mutable_abstract_state(self._frames_index).set_value(
-            _Frames(tuple(kept + captured), last))
 
-    def _calc_frames(self, context, output) -> None:
-        t = context.get_time()
-        buffer = context.get_abstract_state(self._frames_index).get_value()
-        arrived = buffer.frames[:bisect.bisect_right(buffer.arrivals, t)]
-        fresh = [f for f in self._captured(context, buffer.last_index) if f.t_arrival <= t]
-        if fresh:
-            arrived = tuple(sorted(arrived + tuple(fresh), key=lambda f: f.t_arrival))
-        output.set_value(arrived)
+def _free_body_pose6(q7: list) -> list:
+    """[x, y, z, roll, pitch, yaw] of a free body from its q = [qw, qx, qy, qz, x, y, z]."""
+    w, a, b, c, x, y, z = q7
+    norm = w * w + a * a + b * b + c * c  # Drake keeps it ~1; normalise the formulas
+    r20 = 2.0 * (a * c - w * b) / norm
+    if abs(r20) > 0.999999:
+        rpy = RollPitchYaw(Quaternion(np.array([w, a, b, c]) / math.sqrt(norm))).vector()
+        return [x, y, z, *rpy.tolist()]
+    roll = math.atan2(2.0 * (b * c + w * a), norm - 2.0 * (a * a + b * b))
+    yaw = math.atan2(2.0 * (a * b + w * c), norm - 2.0 * (b * b + c * c))
+    return [x, y, z, roll, math.asin(-r20), yaw]
 
 
 # Layout of an estimator's per-body state vector.
@@ -320,6 +311,17 @@ ESTIMATE_LAYOUT = {
 _ESTIMATE_SIZE = 18
 
 
+def _copy_filter(filt: ConstantAccelerationFilter) -> ConstantAccelerationFilter:
+    """A copy of a filter that shares nothing mutable: a shallow copy with every numpy
+    array attribute copied (the filter's state is a few arrays and immutable values; a
+    ``copy.deepcopy`` does the same at several times the cost)."""
+    clone = copy.copy(filt)
+    for name, value in vars(filt).items():
+        if isinstance(value, np.ndarray):
+            setattr(clone, name, value.copy())
+    return clone
+
+
 class _FilterBank:
     """Per-body filters and the time of the last tick (the estimator's abstract state).
 
@@ -328,11 +330,14 @@ class _FilterBank:
     holding fresh copies of the filters instead of mutating it.
     """
 
-    __slots__ = ("filters", "last_tick")
+    __slots__ = ("filters", "last_tick", "last_index", "in_flight")
 
-    def __init__(self, filters, last_tick: float):
+    def __init__(self, filters, last_tick: float, last_index: int, in_flight: tuple):
         self.filters = tuple(filters)
         self.last_tick = last_tick
+        # Index of the newest frame taken from the sensor, and the frames still in flight.
+        self.last_index = last_index
+        self.in_flight = in_flight
 
     def __deepcopy__(self, memo):
         return self
@@ -341,22 +346,32 @@ class _FilterBank:
 class CafEstimator(LeafSystem):
     """The 500 Hz constant-acceleration-filter estimate of each tracked body, Sec. 3.3.
 
-    Input ``frames`` (from :class:`MotionCaptureSensor`). For each body name ``b`` the
-    outputs ``b.estimate`` (the state vector, see :data:`ESTIMATE_LAYOUT`),
+    Input ``frames`` (``frames_captured`` of :class:`MotionCaptureSensor`, read every
+    tick; frames wait in the estimator's state until their arrival time). For each body
+    name ``b`` the outputs ``b.estimate`` (the state vector, see :data:`ESTIMATE_LAYOUT`),
     ``b.pose_estimated`` (6), ``b.pose_measured`` (6, the newest raw sample received)
     and ``b.stale`` (1).
     """
 
-    def __init__(self, *, body_names: list[str], config: FilterConfig):
+    def __init__(self, *, body_names: list[str], config: FilterConfig,
+                 estimated: list[str] | None = None):
+        """``body_names``: the sensor's tracked bodies, in its order; ``estimated``: the
+        ones to filter (default all)."""
         super().__init__()
         config.validate("filter")
-        self.body_names = list(body_names)
+        estimated = list(body_names) if estimated is None else list(estimated)
+        unknown = [name for name in estimated if name not in body_names]
+        if unknown:
+            raise ValueError(f"estimated = {unknown} are not tracked; valid names are: "
+                             f"{list(body_names)}")
+        self.body_names = estimated
+        self._columns = [list(body_names).index(name) for name in estimated]
         self._config = config
         self.frames_input = self.DeclareAbstractInputPort("frames", AbstractValue.Make(()))
         filters = [ConstantAccelerationFilter(n=config.n, m=config.m, max_age=config.max_age)
                    for _ in self.body_names]
         self._bank_index = self.DeclareAbstractState(
-            AbstractValue.Make(_FilterBank(filters, -math.inf)))
+            AbstractValue.Make(_FilterBank(filters, -math.inf, -1, ())))
         initial = np.full(_ESTIMATE_SIZE, np.nan)
         initial[ESTIMATE_LAYOUT["stale"]] = 1.0
         initial[ESTIMATE_LAYOUT["age"]] = math.inf
@@ -382,30 +397,30 @@ class CafEstimator(LeafSystem):
     def _tick(self, context, state) -> None:
         t = context.get_time()
         bank = context.get_abstract_state(self._bank_index).get_value()
-        frames = self.frames_input.Eval(context)
-        new = [f for f in frames if bank.last_tick < f.t_arrival <= t]
-        filters = [copy.deepcopy(f) for f in bank.filters] if new else list(bank.filters)
-        state.get_mutable_abstract_state(self._bank_index).set_value(_FilterBank(filters, t))
-        for i, (filt, group) in enumerate(zip(filters, self._groups)):
-            vector = state.get_mutable_discrete_state(group)
-            values = vector.value().copy()
+        last_index = bank.last_index
+        captured = [f for f in self.frames_input.Eval(context) if f.index > last_index]
+        if captured:
+            last_index = captured[-1].index
+        in_flight = bank.in_flight + tuple(captured)
+        new = sorted((f for f in in_flight if f.t_arrival <= t), key=lambda f: f.t_arrival)
+        if new:
+            in_flight = tuple(f for f in in_flight if f.t_arrival > t)
+        filters = [_copy_filter(f) for f in bank.filters] if new else list(bank.filters)
+        state.get_mutable_abstract_state(self._bank_index).set_value(
+            _FilterBank(filters, t, last_index, in_flight))
+        for i, filt, group in zip(self._columns, filters, self._groups):
             for frame in new:
                 filt.add(frame.t_arrival, frame.poses[i])
             if new:
                 newest = new[-1]
-                values[ESTIMATE_LAYOUT["raw_t_arrival"]] = newest.t_arrival
-                values[ESTIMATE_LAYOUT["raw_t_sample"]] = newest.t_sample
-                values[ESTIMATE_LAYOUT["raw_pose"]] = newest.poses[i]
-            values[ESTIMATE_LAYOUT["t_query"]] = t
-            values[ESTIMATE_LAYOUT["samples"]] = len(filt)
-            if len(filt) >= 3:
-                prediction = filt.predict(t)
-                values[ESTIMATE_LAYOUT["pose"]] = prediction.pose
-                values[ESTIMATE_LAYOUT["stale"]] = float(prediction.stale)
-                values[ESTIMATE_LAYOUT["age"]] = prediction.age
+                raw = [newest.t_arrival, newest.t_sample, *newest.poses[i].tolist()]
             else:
-                values[ESTIMATE_LAYOUT["pose"]] = values[ESTIMATE_LAYOUT["raw_pose"]]
-                values[ESTIMATE_LAYOUT["stale"]] = 1.0
-                values[ESTIMATE_LAYOUT["age"]] = (
-                    t - filt.newest_time if len(filt) else math.inf)
-            vector.SetFromVector(values)
+                raw = context.get_discrete_state(group).value()[10:18].tolist()
+            count = len(filt)
+            if count >= 3:
+                prediction = filt.predict(t)
+                head = [t, *prediction.pose.tolist(), float(prediction.stale), prediction.age]
+            else:
+                age = t - filt.newest_time if count else math.inf
+                head = [t, *raw[2:], 1.0, age]
+            state.get_mutable_discrete_state(group).SetFromVector(head + [count] + raw)

@@ -66,9 +66,9 @@ def held_station():
     station = build_station(scenario=scenario)
     simulator = station.create_simulator()
     frames = {}
-    for t in np.arange(0.02, 0.3001, 0.02):
-        simulator.AdvanceTo(t)
-        for frame in station.diagram.GetOutputPort("mocap.frames").Eval(
+    for k in range(1, 151):  # at the control ticks: the output holds one tick's frames
+        simulator.AdvanceTo(k * 0.002)
+        for frame in station.diagram.GetOutputPort("mocap.frames_captured").Eval(
                 simulator.get_context()):
             frames[frame.index] = frame
     return station, simulator, frames
@@ -97,9 +97,9 @@ def test_frame_poses_are_the_true_poses_at_capture_plus_noise(sampled):
     station = build_station(scenario=scenario)
     simulator = station.create_simulator()
     frames = {}
-    for t in np.arange(0.01, 0.0801, 0.01):
-        simulator.AdvanceTo(t)
-        for frame in station.diagram.GetOutputPort("mocap.frames").Eval(
+    for k in range(1, 41):  # at the control ticks (the sensor's output is one tick's frames)
+        simulator.AdvanceTo(k * 0.002)
+        for frame in station.diagram.GetOutputPort("mocap.frames_captured").Eval(
                 simulator.get_context()):
             frames[frame.index] = frame
     assert len(frames) > 20

@@ -30,13 +30,14 @@ def test_every_named_scenario_builds_and_runs_a_short_horizon(name):
 
 
 def test_exported_ports_are_named_model_dot_signal():
-    station = build_station(scenario=load_scenario())
+    station = build_station(scenario=load_scenario(
+        scenario_text="{filter: {estimate_hand: true}}"))
     diagram = station.diagram
     outputs = {diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())}
     expected = {"wam.state_measured", "wam.state_desired", "wam.torque_commanded",
                 "object.pose_estimated", "object.pose_measured", "object.estimate",
                 "object.stale", "hand.pose_estimated", "hand.pose_measured",
-                "hand.estimate", "hand.stale", "mocap.frames", "object.pose_true",
+                "hand.estimate", "hand.stale", "mocap.frames_captured", "object.pose_true",
                 "hand.pose_true", "grasp.r_f_B_true", "plant.state", "plant.contact_results",
                 "plant.body_poses", "query_object"}
     assert expected <= outputs, f"missing ports: {expected - outputs}"

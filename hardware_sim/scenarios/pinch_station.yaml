@@ -46,7 +46,7 @@ OneOfEverything:
   contact:
     friction: 0.25
     pad_hydroelastic_modulus: 2.0e6
-    pad_resolution_hint: 0.015
+    pad_resolution_hint: 0.01
     pad_hunt_crossley_dissipation: 5.0
   initial:
     hand: {x: 0.85, y: 0.05, theta_deg: -50.0}
@@ -76,6 +76,7 @@ OneOfEverything:
     m: 12
     n: 8
     max_age: 0.04
+    estimate_hand: true
   executor:
     initial_settle_time: 0.02
     approach_max_velocity: 0.2
