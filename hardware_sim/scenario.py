@@ -360,6 +360,14 @@ class Scenario:
                 "or hydroelastic_with_fallback' (point contact between flat pads and a plate "
                 "is unusable, see shared/notes/drake-notes.md)"
             )
+        for name, period in (("controller.period", self.controller.period),
+                             ("filter.period", self.filter.period)):
+            ratio = period / config.time_step
+            if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+                raise ValueError(
+                    f"{name} = {period:g} s breaks 'a whole multiple of plant_config.time_step"
+                    f" = {config.time_step:g} s' (the control ticks must fall on plant steps)"
+                )
         self.contact.validate("contact")
         self.initial.validate("initial")
         self.controller.validate("controller")
