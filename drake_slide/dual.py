@@ -26,8 +26,8 @@ class Dual:
     __array_priority__ = 1000
 
     def __init__(self, val, grad):
-        self.val = np.asarray(val, dtype=float)
-        self.grad = np.asarray(grad, dtype=float)
+        self.val = val if isinstance(val, np.ndarray) else np.asarray(val, dtype=float)
+        self.grad = grad if isinstance(grad, np.ndarray) else np.asarray(grad, dtype=float)
 
     # -- construction -----------------------------------------------------------------
     @staticmethod
@@ -68,14 +68,16 @@ class Dual:
         return Dual(self.val.transpose(axes), self.grad.transpose(axes + (self.val.ndim,)))
 
     # -- arithmetic -------------------------------------------------------------------
-    def _bcast_grad(self, g, shape):
-        return np.broadcast_to(g, shape + (g.shape[-1],))
-
+    # numpy broadcasting aligns trailing axes, and the derivative axis is always last, so
+    # value shapes and derivative shapes broadcast consistently without help.
     def __add__(self, other):
-        o = self._lift(other)
-        val = self.val + o.val
-        grad = self._bcast_grad(self.grad, val.shape) + self._bcast_grad(o.grad, val.shape)
-        return Dual(val, grad)
+        if not isinstance(other, Dual):
+            val = self.val + np.asarray(other, dtype=float)
+            grad = self.grad
+            if grad.ndim - 1 < val.ndim:
+                grad = np.broadcast_to(grad, val.shape + (grad.shape[-1],))
+            return Dual(val, grad)
+        return Dual(self.val + other.val, self.grad + other.grad)
 
     __radd__ = __add__
 
@@ -91,11 +93,10 @@ class Dual:
     def __mul__(self, other):
         if not isinstance(other, Dual):
             c = np.asarray(other, dtype=float)
-            val = self.val * c
-            return Dual(val, self._bcast_grad(self.grad, val.shape) * c[..., None])
+            return Dual(self.val * c, self.grad * c[..., None])
         val = self.val * other.val
         grad = self.grad * other.val[..., None] + other.grad * self.val[..., None]
-        return Dual(val, self._bcast_grad(grad, val.shape))
+        return Dual(val, grad)
 
     __rmul__ = __mul__
 

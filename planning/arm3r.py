@@ -13,8 +13,17 @@ DH table of the WAM manual (``spec/hardware-facts.md``) the planar geometry is:
 
 So the planar relative joint angles are theta = q + offsets with offsets
 (atan2(0.045, 0.55), -atan2(0.045, 0.30) - atan2(0.045, 0.55), atan2(0.045, 0.30)).
-The hand pose is the pose of the finger contact frame, [x, y, theta_f], with its
-x-axis along link 3.
+
+The hand pose is the pose of the finger contact frame F, [x, y, theta_f], at the pad
+centre. The thesis does not say how F's axes sit on the gripper; we put F's y-axis along
+the gripper arm, pointing from the wrist out to the pads, and its x-axis along the hinge
+axis of the top finger (y turned by -90 deg, z up), i.e.
+theta_f = (link-3 angle) + ``finger_frame_angle`` with finger_frame_angle = -pi/2. The
+choice matters: the relative angle r_f^B[2] of a grasp is measured from F's x-axis, so it
+fixes how the object sits relative to the arm, and with it which regrasps the WAM can
+drive. For the thesis' one-shot example the smallest share of the Table 4.1 rate limits a
+plan needs is 0.63 with this convention, 0.78 at pi, 1.29 at 0 and 1.58 at +pi/2: only
+the first two fit the thesis' own limits, and we take the one with the most room.
 
 All functions are vectorised over a leading sample axis and written with numpy
 ufuncs only, so they work on floats, on AutoDiffXd object arrays and on
@@ -96,6 +105,8 @@ class Arm3R:
     joint_offsets: tuple = WAM_PLANAR_OFFSETS
     # Elbow branch: +1 keeps the planar elbow angle theta2 >= 0 (WAM J4 > 0.23 rad).
     elbow: int = 1
+    # Angle of the finger frame's x-axis from the link-3 (flange) direction [rad].
+    finger_frame_angle: float = -math.pi / 2
     # Smallest planar elbow angle |theta2| allowed (keeps away from the stretched
     # singularity; the "workspace" constraint) [rad].
     min_elbow_angle: float = 0.15
@@ -126,7 +137,7 @@ class Arm3R:
         phi1, phi12, phi123 = self.planar_angles(q)
         x = self.base_xy[0] + l1 * np.cos(phi1) + l2 * np.cos(phi12) + l3 * np.cos(phi123)
         y = self.base_xy[1] + l1 * np.sin(phi1) + l2 * np.sin(phi12) + l3 * np.sin(phi123)
-        return _stack([x, y, phi123])
+        return _stack([x, y, phi123 + self.finger_frame_angle])
 
     def wrist_position(self, q):
         """Position of the joint-6 axis (..., 2)."""
@@ -178,11 +189,16 @@ class Arm3R:
         return jd
 
     # -- inverse kinematics -------------------------------------------------------------
+    def link3_angle(self, pose):
+        """World angle of link 3 for a finger-frame pose (removes finger_frame_angle)."""
+        return pose[..., 2] - self.finger_frame_angle
+
     def elbow_cosine(self, pose):
         """cos(theta2) needed to reach ``pose``; |value| > 1 means out of reach."""
         l1, l2, l3 = self.link_lengths
-        wx = pose[..., 0] - l3 * np.cos(pose[..., 2]) - self.base_xy[0]
-        wy = pose[..., 1] - l3 * np.sin(pose[..., 2]) - self.base_xy[1]
+        phi = self.link3_angle(pose)
+        wx = pose[..., 0] - l3 * np.cos(phi) - self.base_xy[0]
+        wy = pose[..., 1] - l3 * np.sin(phi) - self.base_xy[1]
         return (wx * wx + wy * wy - (l1 * l1 + l2 * l2)) / (2.0 * l1 * l2)
 
     def workspace_margin(self, pose):
@@ -211,10 +227,15 @@ class Arm3R:
                 f"pose = {_values(pose).reshape(-1, 3)[bad]} is out of the arm's reach "
                 f"(elbow cosine {np.atleast_1d(c2v)[bad]:.4f} breaks |cos(theta2)| <= 1)"
             )
-        c2 = _clip(c2, -1.0 + 1e-12, 1.0 - 1e-12)
+        # Clip at the workspace boundary (elbow angle >= min_elbow_angle): out-of-reach
+        # poses then map to a regular configuration with finite joint rates, and the
+        # workspace constraint pulls an optimiser back.
+        c_lim = math.cos(self.min_elbow_angle) if clip else 1.0 - 1e-12
+        c2 = _clip(c2, -c_lim, c_lim)
         theta2 = self.elbow * np.arccos(c2)
-        wx = pose[..., 0] - l3 * np.cos(pose[..., 2]) - self.base_xy[0]
-        wy = pose[..., 1] - l3 * np.sin(pose[..., 2]) - self.base_xy[1]
+        phi = self.link3_angle(pose)
+        wx = pose[..., 0] - l3 * np.cos(phi) - self.base_xy[0]
+        wy = pose[..., 1] - l3 * np.sin(phi) - self.base_xy[1]
         theta1 = (
             np.arctan2(wy, wx)
             - np.arctan2(l2 * np.sin(theta2), l1 + l2 * np.cos(theta2))
@@ -223,7 +244,7 @@ class Arm3R:
         off = self.joint_offsets
         q1 = theta1 - off[0]
         q4 = theta2 - off[1]
-        q6 = pose[..., 2] - self.base_angle - theta1 - theta2 - off[2]
+        q6 = phi - self.base_angle - theta1 - theta2 - off[2]
         # Choose the 2*pi branches: first sample in (-pi, pi], then continuous in time.
         q1v, q6v = _values(q1), _values(q6)
         shift1 = -2 * np.pi * np.round(q1v / (2 * np.pi))
@@ -247,7 +268,7 @@ class Arm3R:
         phi1, phi12, phi123 = self.planar_angles(q)
         c1, s1 = np.cos(phi1), np.sin(phi1)
         c12, s12 = np.cos(phi12), np.sin(phi12)
-        cf, sf = np.cos(pose[..., 2]), np.sin(pose[..., 2])
+        cf, sf = np.cos(phi123), np.sin(phi123)
         thd = pose_dot[..., 2]
         thdd = pose_ddot[..., 2]
         # Wrist velocity and acceleration from the finger frame motion.

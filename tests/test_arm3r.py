@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from planning.arm3r import WAM_PLANAR_OFFSETS, Arm3R
 from drake_slide.dual import seed
+from planning.arm3r import WAM_PLANAR_OFFSETS, Arm3R
 
 # DH table of the WAM manual (spec/hardware-facts.md), Spong convention: (a, alpha, d).
 _DH = [
@@ -52,8 +52,9 @@ def test_planar_model_matches_wam_dh_kinematics(exact_arm, seed_value):
         err_msg="joint-6 axis position differs from the DH forward kinematics",
     )
     pose = exact_arm.forward_kinematics(q146)
-    angle_error = math.remainder(pose[2] - math.atan2(flange_axis[1], flange_axis[0]), 2 * math.pi)
-    assert abs(angle_error) < 1e-12, "finger frame angle is not the flange axis direction"
+    flange_angle = math.atan2(flange_axis[1], flange_axis[0])
+    angle_error = math.remainder(pose[2] - exact_arm.finger_frame_angle - flange_angle, 2 * math.pi)
+    assert abs(angle_error) < 1e-12, "finger frame is not finger_frame_angle from the flange axis"
     np.testing.assert_allclose(
         pose[:2], wrist_dh + 0.287 * flange_axis[:2], atol=1e-12,
         err_msg="pad centre is not 0.287 m along the flange axis from the joint-6 axis",
