@@ -9,7 +9,7 @@ import numpy as np
 from drake_slide.params import PinchGraspParams
 from drake_slide.pinch import gamma_max
 
-__all__ = ["THESIS_GOAL", "THESIS_INIT", "random_grasp", "random_problems"]
+__all__ = ["THESIS_GOAL", "THESIS_INIT", "random_grasp", "random_problems", "trial_initial_grasps"]
 
 # The one-shot example of Sec. 4.7.1: r_f^B [m, m, rad].
 THESIS_INIT = np.array([-0.011, -0.022, math.radians(164.0)])
@@ -51,5 +51,19 @@ def random_problems(count: int, *, seed: int = 0, params: PinchGraspParams | Non
     return [
         (random_grasp(rng, params, position_spread=0.025, angle_spread_deg=20.0),
          THESIS_GOAL.copy())
+        for _ in range(count)
+    ]
+
+
+def trial_initial_grasps(count: int, *, seed: int = 0, params: PinchGraspParams | None = None,
+                         position_spread: float = 0.003, angle_spread_deg: float = 3.0):
+    """Initial grasps for repeatability trials (Sec. 4.7.3): the thesis' one-shot start
+    r_init = [-0.011 m, -0.022 m, 164 deg] perturbed like a manual placement ("placed at
+    approximately the same initial configuration"), uniform within the spreads."""
+    params = PinchGraspParams() if params is None else params
+    rng = np.random.default_rng(seed)
+    return [
+        random_grasp(rng, params, around=THESIS_INIT, position_spread=position_spread,
+                     angle_spread_deg=angle_spread_deg, gamma_fraction=1.0)
         for _ in range(count)
     ]

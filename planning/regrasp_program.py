@@ -65,6 +65,7 @@ SOLVERS = ("snopt", "ipopt", "slsqp")
 CONSTRAINT_NAMES = (
     "stick_phase1",
     "stick_phase3",
+    "slip_onset",
     "workspace",
     "joint_position",
     "joint_velocity",
@@ -83,6 +84,10 @@ class PlannerConfig:
     n_slide_nodes: int = 12
     # Required wrench must satisfy gauge <= 1 - stick_margin in the sticking phases.
     stick_margin: float = 0.15
+    # Over the first quarter of the slide the wrench that sticking would need must
+    # satisfy gauge >= 1 + slip_margin: the slide still starts if the real friction is
+    # up to that fraction higher than planned (the role of a_f > a_o in Theorem 1).
+    slip_margin: float = 0.1
     # Fraction of the Table 4.1 velocity/acceleration limits used by the planner.
     limit_scale: float = 0.9
     # Joint position margin kept from the mechanical stops (room for tracking error) [rad].
@@ -99,15 +104,24 @@ class PlannerConfig:
     guess_spin_acceleration: float = 60.0
     guess_stick_fraction: float = 0.7
     # Solve from up to this many best-scored guesses until one is within the limits.
-    max_starts: int = 4
+    max_starts: int = 3
     # Relative poses closer than this are "already there" [m, rad].
     min_regrasp: tuple = (2e-4, math.radians(0.05))
-    max_iterations: int = 400
+    # Major iterations per start, and SNOPT's optimality tolerance (a feasible plan
+    # within the limits is what matters, not the exact minimum of s).
+    max_iterations: int = 300
+    optimality_tolerance: float = 1e-4
     # Fraction of the Table 4.1 velocity/acceleration limits a plan may use is
     # ``limit_scale`` (above); constraint tolerance used to declare success (in constraint units).
     feasibility_tolerance: float = 1e-6
     # Cost = s (fraction of the rate limits used) + time_weight * (T1 + T2 + T3) [1/s].
     time_weight: float = 0.05
+    # The utilisation is not pushed below this (no gain from idling the arm further).
+    utilisation_floor: float = 0.0
+    # Weight of a small quadratic pull toward the start point (scaled variables); it
+    # gives curvature to directions the linear cost leaves flat.
+    regularisation: float = 0.0
+    snopt_scale_option: int = 0
 
     def __post_init__(self):
         if self.solver not in SOLVERS:
@@ -118,6 +132,7 @@ class PlannerConfig:
                 f"{self.n_slide_nodes} break '>= 4' / '>= 8'"
             )
         check_in_range("stick_margin", self.stick_margin, 0.0, 0.9)
+        check_in_range("slip_margin", self.slip_margin, 0.0, 5.0)
         check_in_range("limit_scale", self.limit_scale, 0.1, 1.0)
         check_in_range("min_phase_time", self.min_phase_time, 0.001, self.max_phase_time)
         for name in ("guess_spin_rates", "guess_slide_times"):
@@ -256,6 +271,8 @@ class RegraspProblem:
         self.sigma_d = 6 * tau - 6 * tau**2
         self.sigma_dd = 6 - 12 * tau
         self.r_B = self.r_init[None] + self.sigma[:, None] * delta[None]
+        self.onset_nodes = np.nonzero(self.tau <= 0.25 + 1e-12)[0]
+        self.gls_onset = [self.pinch.grasp_limit_surface(self.r_B[i, :2]) for i in self.onset_nodes]
         direction = np.broadcast_to(delta, (len(tau), 3))
         f_finger = self.pinch.friction_wrench(self.r_B[:, :2], direction)  # F+ in body axes
         x, y = self.r_B[:, 0], self.r_B[:, 1]
@@ -378,6 +395,7 @@ class RegraspProblem:
                                  ("stick_phase3", ph3, self.gls_goal)):
             wrench = self.required_wrench_body(phase)
             out[name] = (1.0 - self.config.stick_margin) - _gauge(gls, wrench)
+        out["slip_onset"] = self._slip_onset(ph2)
         pose = _concat([ph1.q_f, ph2.q_f, ph3.q_f])
         pose_d = _concat([ph1.q_f_dot, ph2.q_f_dot, ph3.q_f_dot])
         pose_dd = _concat([ph1.q_f_ddot, ph2.q_f_ddot, ph3.q_f_ddot])
@@ -396,6 +414,25 @@ class RegraspProblem:
             lower = (value - low * util) / (-low)
             out[name] = _concat([upper.reshape(-1), lower.reshape(-1)])
         return out
+
+    def _slip_onset(self, ph2: PhaseSamples):
+        """gauge(sticking wrench for the planned hand motion) - (1 + slip_margin) >= 0."""
+        idx = self.onset_nodes
+        pieces = []
+        for k, gls in zip(idx, self.gls_onset):
+            r_B = self.r_B[k]
+            q_f, qd_f, qdd_f = ph2.q_f[k], ph2.q_f_dot[k], ph2.q_f_ddot[k]
+            zero = np.zeros(3)
+            # Object rigidly attached at r_B: theta_o = theta_f - theta_r, and the
+            # acceleration of its CM from Eq. (4.20) with zero relative motion.
+            theta = q_f[2] - r_B[2]
+            _, _, r_dd = relative_to_world(r_B, zero, zero, theta, qd_f[2], qdd_f[2])
+            qdd_o = qdd_f - r_dd
+            samples = PhaseSamples(np.zeros(1), _row(_stack3(q_f[0] - 0.0 * theta, q_f[1], theta)),
+                                   None, _row(qdd_o), None, None, None)
+            pieces.append(_gauge(gls, self.required_wrench_body(samples)))
+        onset = _concat(pieces)
+        return onset - (1.0 + self.config.slip_margin)
 
     def utilisation(self, z) -> float:
         """Largest |joint velocity or acceleration| / limit over the samples (floats)."""
@@ -467,7 +504,8 @@ class RegraspProblem:
             return np.inf
         total = util
         values = self.constraints(np.concatenate([np.asarray(z, float), [util]]))
-        for name in ("stick_phase1", "stick_phase3", "workspace", "joint_position"):
+        for name in ("stick_phase1", "stick_phase3", "slip_onset", "workspace",
+                     "joint_position"):
             total += 10.0 * float(np.sum(np.maximum(0.0, -values[name])))
         return total
 
@@ -502,6 +540,17 @@ class RegraspProblem:
 
 def _val(x):
     return x.val if isinstance(x, Dual) else x
+
+
+def _row(x):
+    """(3,) -> (1, 3) for floats or Duals."""
+    return x.reshape(1, 3) if isinstance(x, Dual) else np.asarray(x).reshape(1, 3)
+
+
+def _stack3(a, b, c):
+    if any(isinstance(v, Dual) for v in (a, b, c)):
+        return stack([a, b, c], axis=-1)
+    return np.array([a, b, c], dtype=float)
 
 
 def _scale_rows(rows, factor: Dual):
@@ -567,7 +616,9 @@ def _objective_weights(problem: RegraspProblem) -> np.ndarray:
 
 def _start(problem: RegraspProblem, guess: np.ndarray) -> np.ndarray:
     util = problem.utilisation(guess)
-    return np.concatenate([guess, [min(max(util, 0.05), 1e3) if np.isfinite(util) else 1e3]])
+    floor = problem.config.utilisation_floor
+    s0 = min(max(util, 0.05, floor), 1e3) if np.isfinite(util) else 1e3
+    return np.concatenate([guess, [s0]])
 
 
 def _build_program(problem: RegraspProblem, x0: np.ndarray):
@@ -578,7 +629,8 @@ def _build_program(problem: RegraspProblem, x0: np.ndarray):
     xs = np.concatenate([x, util])
     prog.AddBoundingBoxConstraint(cfg.min_phase_time, cfg.max_phase_time, x[:3]).evaluator(
     ).set_description("phase_time_bounds")
-    prog.AddBoundingBoxConstraint(0.0, np.inf, util).evaluator().set_description("s_positive")
+    prog.AddBoundingBoxConstraint(cfg.utilisation_floor, np.inf, util).evaluator(
+    ).set_description("s_floor")
     evaluator = _Evaluator(problem)
     sizes = {k: v.val.size for k, v in problem.constraints(seed(x0)).items()}
     for name in CONSTRAINT_NAMES:
@@ -588,6 +640,9 @@ def _build_program(problem: RegraspProblem, x0: np.ndarray):
         )
         binding.evaluator().set_description(name)
     prog.AddLinearCost(_objective_weights(problem), 0.0, xs)
+    if cfg.regularisation > 0:
+        scale = np.array([0.1] * 3 + [0.05, 0.05, 0.3] * 2 + [0.5, 0.5, 3.0] + [0.05, 0.05, 0.3])
+        prog.AddQuadraticErrorCost(np.diag(cfg.regularisation / scale**2), x0[:15], x)
     prog.SetInitialGuess(xs, x0)
     return prog, xs, evaluator
 
@@ -638,7 +693,9 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray):
         solver = SnoptSolver()
         options.SetOption(solver.solver_id(), "Major iterations limit", cfg.max_iterations)
         options.SetOption(solver.solver_id(), "Major feasibility tolerance", 1e-7)
-        options.SetOption(solver.solver_id(), "Major optimality tolerance", 1e-4)
+        options.SetOption(solver.solver_id(), "Major optimality tolerance", cfg.optimality_tolerance)
+        if cfg.snopt_scale_option:
+            options.SetOption(solver.solver_id(), "Scale option", cfg.snopt_scale_option)
     else:
         solver = IpoptSolver()
         options.SetOption(solver.solver_id(), "max_iter", cfg.max_iterations)
