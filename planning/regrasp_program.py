@@ -121,6 +121,7 @@ class PlannerConfig:
     # Weight of a small quadratic pull toward the start point (scaled variables); it
     # gives curvature to directions the linear cost leaves flat.
     regularisation: float = 0.0
+    # SNOPT "Scale option" (0: none; 1, 2 measured no faster here).
     snopt_scale_option: int = 0
 
     def __post_init__(self):
@@ -693,7 +694,8 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray):
         solver = SnoptSolver()
         options.SetOption(solver.solver_id(), "Major iterations limit", cfg.max_iterations)
         options.SetOption(solver.solver_id(), "Major feasibility tolerance", 1e-7)
-        options.SetOption(solver.solver_id(), "Major optimality tolerance", cfg.optimality_tolerance)
+        options.SetOption(solver.solver_id(), "Major optimality tolerance",
+                          cfg.optimality_tolerance)
         if cfg.snopt_scale_option:
             options.SetOption(solver.solver_id(), "Scale option", cfg.snopt_scale_option)
     else:
