@@ -28,6 +28,13 @@ def _short(value) -> str:
         return f"<array shape {arr.shape}>"
     if isinstance(value, np.ndarray):
         return np.array2string(value, precision=6, separator=", ")
+    return _fmt(value)
+
+
+def _fmt(value) -> str:
+    """A scalar for an error message: numpy scalars print as plain numbers."""
+    if isinstance(value, np.generic):
+        value = value.item()
     return repr(value)
 
 
@@ -85,11 +92,11 @@ def check_positive(name: str, value, *, allow_zero: bool = False) -> None:
     """Raise unless the scalar ``value`` is finite and > 0 (or >= 0)."""
     v = float(value)
     if not np.isfinite(v):
-        raise ValueError(f"{name} = {value!r} breaks 'finite'")
+        raise ValueError(f"{name} = {_fmt(value)} breaks 'finite'")
     if allow_zero and v < 0:
-        raise ValueError(f"{name} = {value!r} breaks '{name} >= 0'")
+        raise ValueError(f"{name} = {_fmt(value)} breaks '{name} >= 0'")
     if not allow_zero and v <= 0:
-        raise ValueError(f"{name} = {value!r} breaks '{name} > 0'")
+        raise ValueError(f"{name} = {_fmt(value)} breaks '{name} > 0'")
 
 
 def check_in_range(
@@ -98,13 +105,13 @@ def check_in_range(
     """Raise unless ``low <= value <= high`` (open ends when requested)."""
     v = float(value)
     if not np.isfinite(v):
-        raise ValueError(f"{name} = {value!r} breaks 'finite'")
+        raise ValueError(f"{name} = {_fmt(value)} breaks 'finite'")
     if low is not None and (v < low or (low_open and v == low)):
         op = ">" if low_open else ">="
-        raise ValueError(f"{name} = {value!r} breaks '{name} {op} {low:g}'")
+        raise ValueError(f"{name} = {_fmt(value)} breaks '{name} {op} {low:g}'")
     if high is not None and (v > high or (high_open and v == high)):
         op = "<" if high_open else "<="
-        raise ValueError(f"{name} = {value!r} breaks '{name} {op} {high:g}'")
+        raise ValueError(f"{name} = {_fmt(value)} breaks '{name} {op} {high:g}'")
 
 
 def check_spd(name: str, matrix, *, size: int | None = None, rtol: float = 1e-9) -> None:
