@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 # (subcommand, module, one-line help). Order is the order shown in --help.
@@ -64,7 +65,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args._run(args) or 0)
-    except ValueError as err:
+    except (ValueError, RuntimeError) as err:
+        # Bad input (ValueError) and pydrake's YAML errors (RuntimeError: unknown keys)
+        # are reported in one line; DRAKE_SLIDE_DEBUG=1 shows the traceback.
+        if os.environ.get("DRAKE_SLIDE_DEBUG"):
+            raise
         print(f"drake-slide {args.command}: error: {err}", file=sys.stderr)
         return 2
 
