@@ -26,7 +26,9 @@ plane of motion, since joints 1, 4, 6 are vertical; it tilts the pads by < 0.2 d
 The reference is a 7-row ``PiecewisePolynomial`` on the station clock, built by
 :func:`joint_reference`: a minimum-jerk move (an exact quintic) from the current
 command to a plan's start configuration, the plan's joints (1, 4, 6) with joints
-2, 3, 5, 7 held, then a hold.
+2, 3, 5, 7 held, then a hold. With ``reference_input=True`` the reference comes instead
+from two input ports, for a reference computed online by another system (the soft
+catch of Sec. 3.4 replans every tick).
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
     ConstantVectorSource,
+    PassThrough,
     Saturation,
     TrajectorySource,
     ZeroOrderHold,
@@ -156,16 +159,20 @@ class WamController:
 
     diagram: Diagram
     # Sources of the reference q_d, v_d (14) and qdd_d (7); see :meth:`set_reference`.
-    state_source: TrajectorySource
-    acceleration_source: TrajectorySource
+    # None when the reference comes from the input ports (``reference_input=True``).
+    state_source: TrajectorySource | None
+    acceleration_source: TrajectorySource | None
     control_plant: MultibodyPlant
     # The torque hold (its state is the torque applied until the next tick).
     hold: ZeroOrderHold
-    # The trajectory currently tracked (7 rows, station clock).
-    reference: PiecewisePolynomial
+    # The trajectory currently tracked (7 rows, station clock); None with input ports.
+    reference: PiecewisePolynomial | None
 
     def set_reference(self, reference: PiecewisePolynomial) -> None:
         """Track ``reference`` (7 rows) from now on (the sources own the trajectory)."""
+        if self.state_source is None:
+            raise ValueError("set_reference: this controller takes its reference from the "
+                             "input ports state_desired and acceleration_desired")
         if reference.rows() != 7 or reference.cols() != 1:
             raise ValueError(f"reference has shape ({reference.rows()}, {reference.cols()}), "
                              "expected (7, 1)")
@@ -184,20 +191,32 @@ class WamController:
 
 
 def add_wam_controller(builder: DiagramBuilder, *, control_plant: MultibodyPlant,
-                       config: ControllerConfig, effort_limits, q0) -> WamController:
+                       config: ControllerConfig, effort_limits, q0,
+                       reference_input: bool = False) -> WamController:
     """Add the 500 Hz computed-torque + PD controller (see the module docstring).
 
     The subdiagram ``wam_controller`` has input ``wam_state`` (q, v, 14) and outputs
-    ``torque`` (7, held between ticks) and ``state_desired`` (q_d, v_d, 14).
+    ``torque`` (7, held between ticks) and ``state_desired`` (q_d, v_d, 14). With
+    ``reference_input`` the reference is read from the inputs ``state_desired`` (q_d,
+    v_d, 14) and ``acceleration_desired`` (qdd_d, 7) instead of trajectory sources
+    (``q0`` is then unused and :meth:`WamController.set_reference` refuses).
     """
     config.validate("controller")
     effort = as_float_array("effort_limits", effort_limits, (7,))
-    reference = hold_trajectory(q0)
     inner = DiagramBuilder()
-    state_source = inner.AddNamedSystem("reference_state", TrajectorySource(
-        reference, output_derivative_order=1, zero_derivatives_beyond_limits=True))
-    acceleration_source = inner.AddNamedSystem("reference_acceleration", TrajectorySource(
-        reference.derivative(2), output_derivative_order=0))
+    if reference_input:
+        reference = state_source = acceleration_source = None
+        state_port = inner.AddNamedSystem("reference_state", PassThrough(14))
+        acceleration_port = inner.AddNamedSystem("reference_acceleration", PassThrough(7))
+        inner.ExportInput(state_port.get_input_port(), "state_desired")
+        inner.ExportInput(acceleration_port.get_input_port(), "acceleration_desired")
+    else:
+        reference = hold_trajectory(q0)
+        state_port = state_source = inner.AddNamedSystem("reference_state", TrajectorySource(
+            reference, output_derivative_order=1, zero_derivatives_beyond_limits=True))
+        acceleration_port = acceleration_source = inner.AddNamedSystem(
+            "reference_acceleration", TrajectorySource(reference.derivative(2),
+                                                       output_derivative_order=0))
     pid = inner.AddNamedSystem("pd", PidController(
         kp=np.asarray(config.kp, float), ki=np.zeros(7), kd=np.asarray(config.kd, float)))
     feedback_limit = np.asarray(config.feedback_torque_limits, float)
@@ -206,7 +225,7 @@ def add_wam_controller(builder: DiagramBuilder, *, control_plant: MultibodyPlant
     adder = inner.AddNamedSystem("sum", Adder(2, 7))
     saturate = inner.AddNamedSystem("effort_limit", Saturation(-effort, effort))
     hold = inner.AddNamedSystem("zero_order_hold", ZeroOrderHold(config.period, 7))
-    inner.Connect(state_source.get_output_port(), pid.get_input_port_desired_state())
+    inner.Connect(state_port.get_output_port(), pid.get_input_port_desired_state())
     inner.Connect(pid.get_output_port_control(), saturate_feedback.get_input_port())
     inner.Connect(saturate_feedback.get_output_port(), adder.get_input_port(1))
     inner.Connect(adder.get_output_port(), saturate.get_input_port())
@@ -214,7 +233,7 @@ def add_wam_controller(builder: DiagramBuilder, *, control_plant: MultibodyPlant
     if config.feedforward:
         inverse_dynamics = inner.AddNamedSystem("inverse_dynamics", InverseDynamics(
             control_plant, InverseDynamics.InverseDynamicsMode.kInverseDynamics))
-        inner.Connect(acceleration_source.get_output_port(),
+        inner.Connect(acceleration_port.get_output_port(),
                       inverse_dynamics.get_input_port_desired_acceleration())
         inner.Connect(inverse_dynamics.get_output_port_generalized_force(),
                       adder.get_input_port(0))
@@ -225,7 +244,7 @@ def add_wam_controller(builder: DiagramBuilder, *, control_plant: MultibodyPlant
         inner.Connect(zero.get_output_port(), adder.get_input_port(0))
         inner.ExportInput(pid.get_input_port_estimated_state(), "wam_state")
     inner.ExportOutput(hold.get_output_port(), "torque")
-    inner.ExportOutput(state_source.get_output_port(), "state_desired")
+    inner.ExportOutput(state_port.get_output_port(), "state_desired")
     diagram = inner.Build()
     diagram.set_name("wam_controller")
     builder.AddSystem(diagram)
