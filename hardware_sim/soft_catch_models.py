@@ -23,10 +23,17 @@ checks the committed files equal it).
   shell, 0.59 m r^2). It collides as a *compliant* hydroelastic sphere: for a compliant
   sphere on a rigid plane Drake's pressure field gives a force F = pi E delta^2 at
   penetration delta, and E = 6e5 Pa reproduces the ITF deformation test of a pressure
-  ball (6.5 mm under 80 N); under its own weight it sinks 0.56 mm. Hunt-Crossley
-  dissipation 0.05 s/m (measured restitution 0.5 at 3 m/s: the 1 ms discrete contact step
-  itself dissipates; a real pressure ball rebounds with ~0.75, see the tests),
-  friction 0.6 (rubber on plastic).
+  ball (6.5 mm under 80 N); under its own weight that field would sink it 0.56 mm, the
+  10 mm tetrahedral mesh of it sinks it 0.77 mm (measured). Hunt-Crossley dissipation
+  0.05 s/m: measured restitution 0.50 at 3 m/s (the 1 ms "lagged" contact step itself
+  dissipates; a real pressure ball rebounds with ~0.75); friction 0.6 (rubber on
+  plastic). Measured in ``tests/test_soft_catch_models.py``, which also checks that the
+  ball rests without chattering and rolls down a tilted board at g sin(theta) / (1 + 0.59).
+
+Contact choice: hydroelastic (compliant ball, rigid board) with the "lagged"
+approximation at 1 ms. Point contact sphere-box also rests and rolls but is plastic
+(restitution 0.01 with "lagged", none with "sap"); "sap" with hydroelastic damps the
+bounce to nothing too and rolls 40 % slow. Measured with the drop and tilt tests.
 """
 
 from __future__ import annotations
