@@ -34,7 +34,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--out", default="out/soft_catch", metavar="DIR",
                         help="output folder (default: out/soft_catch)")
     parser.add_argument("--meshcat", action="store_true",
-                        help="also serve a live Meshcat view (prints its URL)")
+                        help="watch live in Meshcat (prints its URL; the simulation is paced "
+                             "at real time)")
     parser.add_argument("--json", action="store_true",
                         help="print the summary as JSON instead of the table")
 
@@ -69,7 +70,8 @@ def run(args) -> int:
     if args.meshcat:
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
     result = run_soft_catch(scenario=scenario, meshcat=meshcat,
-                            replay_html=out / "replay.html")
+                            replay_html=out / "replay.html",
+                            realtime_rate=1.0 if args.meshcat else 0.0)
     save_figure(catch_figure(result), out / "soft_catch.png")
     summary = result.summary()
     summary["scenario_name"] = args.scenario

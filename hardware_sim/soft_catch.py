@@ -52,6 +52,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink, ZeroOrderHold
 
+from drake_slide.checks import check_positive
 from hardware_sim.controller import WamController, add_wam_controller, make_control_plant
 from hardware_sim.models import WAM_URL, make_parser
 from hardware_sim.runtime import tune_allocator
@@ -566,12 +567,16 @@ def _tracking_error(station: SoftCatchStation, reference_log, truth, *, until: f
 
 
 def run_soft_catch(*, scenario: SoftCatchScenario, meshcat: Meshcat | None = None,
-                   replay_html: str | Path | None = None) -> SoftCatchResult:
+                   replay_html: str | Path | None = None,
+                   realtime_rate: float = 0.0) -> SoftCatchResult:
     """Build, simulate ``scenario.simulation_duration`` and measure one soft catch.
 
     With ``replay_html`` (or ``scenario.visualization.replay_html``) the Meshcat
     recording is written there as a self-contained HTML file (atomically).
+    ``realtime_rate`` > 0 paces the simulation (for watching it live); 0 runs it as fast
+    as it can.
     """
+    check_positive("realtime_rate", realtime_rate, allow_zero=True)
     replay = replay_html or scenario.visualization.replay_html or None
     if replay and meshcat is None:
         meshcat = Meshcat()
@@ -579,6 +584,7 @@ def run_soft_catch(*, scenario: SoftCatchScenario, meshcat: Meshcat | None = Non
     if station.visualizer is not None:
         station.visualizer.StartRecording()
     simulator = station.create_simulator()
+    simulator.set_target_realtime_rate(realtime_rate)
     started = time.perf_counter()
     simulator.AdvanceTo(scenario.simulation_duration)
     wall = time.perf_counter() - started

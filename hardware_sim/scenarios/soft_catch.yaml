@@ -19,7 +19,9 @@ IdealVision:
     orientation_noise_std: 0.0
 
 # Eq. (3.5) as printed: every axis stops within d_stop on its own (the default stops all
-# axes together after d_stop of travel along the contact velocity).
+# axes together after d_stop of travel along the contact velocity). With the default
+# throw this is refused: the slow horizontal axes would travel d_stop too, and no catch
+# fits the joint limits (a failed catch, by joint limits).
 PerAxisStop:
   catch:
     stop_mode: per_axis
