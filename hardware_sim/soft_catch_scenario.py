@@ -32,7 +32,7 @@ from hardware_sim.scenario import (
     VisualizationConfig,
     _check_keys,
 )
-from hardware_sim.soft_catch_plan import STOP_MODES
+from planning.soft_catch_plan import STOP_MODES
 
 __all__ = [
     "ArmConfig",

@@ -49,7 +49,9 @@ from hardware_sim.soft_catch_kinematics import (
     JointReferenceIntegrator,
     LimitViolation,
 )
-from hardware_sim.soft_catch_plan import (
+from hardware_sim.soft_catch_scenario import SoftCatchScenario
+from hardware_sim.vision import ESTIMATE_LAYOUT, expected_delay_moments
+from planning.soft_catch_plan import (
     BallFlight,
     CatchInfeasible,
     CatchTrajectory,
@@ -61,8 +63,6 @@ from hardware_sim.soft_catch_plan import (
     palm_tilt,
     solve_catch_trajectory,
 )
-from hardware_sim.soft_catch_scenario import SoftCatchScenario
-from hardware_sim.vision import ESTIMATE_LAYOUT, expected_delay_moments
 
 __all__ = [
     "EndPointIk",

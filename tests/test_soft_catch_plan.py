@@ -1,4 +1,4 @@
-"""Tests of the soft-catch mathematics (hardware_sim/soft_catch_plan.py, thesis Sec. 3.4)."""
+"""Tests of the soft-catch mathematics (planning/soft_catch_plan.py, thesis Sec. 3.4)."""
 
 import math
 
@@ -8,7 +8,8 @@ from scipy.optimize import brentq
 
 from drake_slide.caf import ConstantAccelerationFilter
 from hardware_sim.scenario import VisionConfig
-from hardware_sim.soft_catch_plan import (
+from hardware_sim.vision import DelayModel, expected_delay_moments
+from planning.soft_catch_plan import (
     BallFlight,
     CatchInfeasible,
     FreeFlightDetector,
@@ -18,7 +19,6 @@ from hardware_sim.soft_catch_plan import (
     palm_tilt,
     solve_catch_trajectory,
 )
-from hardware_sim.vision import DelayModel, expected_delay_moments
 
 G = np.array([0.0, 0.0, -9.81])
 
