@@ -37,6 +37,14 @@ from drake_slide.planar_dynamics import relative_pose_body, sticking_object_moti
 __all__ = ["HandMotion", "Mode", "PinchSimResult", "simulate_pinch"]
 
 
+# At a break, a relative speed below this multiple of stop_speed counts as stopped (the
+# slide's stop event may have located the stop a hair before the break).
+_BREAK_STICK_FACTOR = 10.0
+# A stop event this close before a break [s] is taken at the break (the event locates
+# the stop to ~stop_speed / a ~ 1e-8 s).
+_BREAK_SNAP = 1e-6
+
+
 class Mode(enum.IntEnum):
     STICK = 0
     SLIDE = 1
@@ -162,6 +170,7 @@ def simulate_pinch(
     rtol: float = 1e-10,
     atol: float = 1e-13,
     stop_speed: float = 1e-7,
+    onset_hold_speed: float = 0.0,
 ) -> PinchSimResult:
     """Simulate the pinch under ``hand`` from the sticking grasp r_f^B(start) = r_B0.
 
@@ -170,10 +179,20 @@ def simulate_pinch(
     integrated by an adaptive Dormand-Prince method with events at the stop of the
     relative velocity (|v| scaled by the patch radius below ``stop_speed`` m/s).
     Output is sampled every ``sample_dt`` plus at events.
+
+    ``onset_hold_speed`` > 0 [m/s] keeps the friction along the consistent slip direction
+    after each slip onset until the relative speed reaches it. Coulomb friction at a
+    relative speed v is stiff (rate ~ a_o / v), and a *smooth* onset (the required wrench
+    creeping over the limit surface, e.g. under hand-tracking error) leaves v tiny for
+    milliseconds: the explicit integrator then needs ~1e-8 s steps (tens of seconds of
+    wall time per onset). Holding the direction below a small speed (1e-5 m/s moves the
+    object < 1 um) makes such onsets cheap; the default 0 keeps the exact model.
     """
     r_B0 = as_float_array("r_B0", r_B0, (3,))
     check_positive("sample_dt", sample_dt)
     check_positive("check_dt", check_dt)
+    if not onset_hold_speed >= 0.0:
+        raise ValueError(f"onset_hold_speed = {onset_hold_speed} breaks 'onset_hold_speed >= 0'")
     pinch = PinchGrasp(params, mu=mu)
     lx, ly = 0.5 * params.object_size
     t0 = hand.start
@@ -270,6 +289,7 @@ def simulate_pinch(
     mode = Mode.STICK
     success, reason, failure_time = True, "completed", None
     direction = None
+    hold = False
     guard = 0
     while t < t_limit - 1e-12:
         guard += 1
@@ -291,19 +311,20 @@ def simulate_pinch(
             qo_s, qod_s, _ = sticking_object_motion(qf_s, qfd_s, qfdd_s, r_B[None])
             state = np.concatenate([qo_s[0], qod_s[0]])
             direction = slip_direction(t_slip, qo_s[0], qod_s[0], r_B)
+            hold = onset_hold_speed > 0.0
             events.append((float(t_slip), "slip starts"))
             t = float(t_slip)
             mode = Mode.SLIDE
             continue
 
         # ---- SLIDE: integrate the object until the relative velocity stops -----------
-        def rhs(time, y, direction=direction):
+        def rhs(time, y, direction=direction, hold=hold):
             qf, qfd, _ = hand(np.array([time]))
             qf, qfd = qf[0], qfd[0]
             r_f = qf - y[:3]
             v = qfd - np.array([y[3] - r_f[1] * y[5], y[4] + r_f[0] * y[5], y[5]])
             speed = np.sqrt(v[0] ** 2 + v[1] ** 2 + (ell * v[2]) ** 2)
-            v_use = v if speed > 1e-3 * stop_speed else direction
+            v_use = v if speed > 1e-3 * stop_speed and not hold else direction
             f = pinch.friction_wrench(r_f[:2], v_use)
             wrench = np.array([f[0], f[1], f[2] - r_f[1] * f[0] + r_f[0] * f[1]])
             acc = (wrench + params.gravity_wrench) / mass
@@ -326,10 +347,21 @@ def simulate_pinch(
         lost_event.terminal = True
         lost_event.direction = -1
 
+        def hold_event(time, y):
+            qf, qfd, _ = hand(np.array([time]))
+            r_f = qf[0] - y[:3]
+            v = qfd[0] - np.array([y[3] - r_f[1] * y[5], y[4] + r_f[0] * y[5], y[5]])
+            return np.sqrt(v[0] ** 2 + v[1] ** 2 + (ell * v[2]) ** 2) - onset_hold_speed
+
+        hold_event.terminal = True
+        hold_event.direction = 1
+        slide_events = (stop_event, lost_event, hold_event) if hold else (stop_event, lost_event)
+
         next_breaks = [b for b in hand.breaks if b > t + 1e-12] + [hand.end, t_limit]
         t_stop = min(b for b in next_breaks if b > t + 1e-12)
         sol = solve_ivp(rhs, (t, t_stop), state, method="DOP853", rtol=rtol, atol=atol,
-                        events=(stop_event, lost_event), dense_output=True)
+                        events=slide_events, dense_output=True)
+        hold = False  # past the onset (hold speed reached, or a break or event)
         if sol.status < 0:
             success, reason, failure_time = False, f"integrator failed: {sol.message}", t
             break
@@ -347,14 +379,39 @@ def simulate_pinch(
         if sol.t_events[0].size:
             qf_now, _, _ = hand(np.array([t]))
             r_B = relative_pose_body(state[:3], qf_now[0])
-            f_body, _, _, _ = required_wrench_body(np.array([t]), r_B)
+            # A stop located within _BREAK_SNAP before a break (a slide planned to end
+            # exactly there) is taken at the break, with the hand's new acceleration;
+            # judged with the old one it reads as a reversal, and the restarted slide
+            # stops again at once, over and over.
+            near = [b for b in hand.breaks if t <= b <= t + _BREAK_SNAP]
+            t_check = near[0] if near else t
+            f_body, _, _, _ = required_wrench_body(np.array([t_check]), r_B)
             if pinch.grasp_limit_surface(r_B[:2]).gauge(f_body)[0] < 1.0:
+                t = float(t_check)
                 events.append((t, "stick (relative velocity stopped)"))
                 mode = Mode.STICK
                 continue
             direction = slip_direction(t, state[:3], state[3:], r_B)
+            hold = onset_hold_speed > 0.0
             events.append((t, "slip continues (reversal)"))
-        # otherwise a break was reached: continue sliding from the new segment
+        elif t < t_limit - 1e-12:
+            # A break was reached. If the relative velocity has (all but) stopped there,
+            # e.g. a slide planned to end exactly at the break, stick when the hand's new
+            # acceleration allows it: the stop event only fires on a downward crossing
+            # of stop_speed, so a slide starting below it would otherwise creep on with
+            # ~1e-9 s steps to the end of the simulation.
+            qf_now, qfd_now, _ = hand(np.array([t]))
+            r_f = qf_now[0] - state[:3]
+            v = qfd_now[0] - np.array([state[3] - r_f[1] * state[5],
+                                       state[4] + r_f[0] * state[5], state[5]])
+            speed = np.sqrt(v[0] ** 2 + v[1] ** 2 + (ell * v[2]) ** 2)
+            if speed <= _BREAK_STICK_FACTOR * stop_speed:
+                r_B = relative_pose_body(state[:3], qf_now[0])
+                f_body, _, _, _ = required_wrench_body(np.array([t]), r_B)
+                if pinch.grasp_limit_surface(r_B[:2]).gauge(f_body)[0] < 1.0:
+                    events.append((t, "stick (relative velocity stopped)"))
+                    mode = Mode.STICK
+        # otherwise continue sliding from the new segment
     t_arr = np.concatenate(samples_t)
     order = np.argsort(t_arr, kind="stable")
     _, first = np.unique(t_arr[order], return_index=True)

@@ -193,6 +193,12 @@ class AnalyticExecutorConfig:
     # Standard deviation of the measurement noise of r_f^B per axis [m, m, rad].
     measurement_noise_std: tuple = (5e-4, 5e-4, math.radians(0.2))
     seed: int = 0
+    # Friction held along the consistent slip direction after each slip onset until the
+    # relative speed reaches this [m/s] (``simulate_pinch(onset_hold_speed=...)``). The
+    # tracking error makes the grasp re-slip smoothly mid-motion, where exact Coulomb
+    # friction needs ~1e-8 s steps (measured: 60-80 s for one thesis-example execution);
+    # with 1e-4 m/s it takes ~4 s and the final pose moves by ~3 um / 0.004 deg.
+    onset_hold_speed: float = 1e-4
 
     def __post_init__(self):
         check_positive("true_mu", self.true_mu)
@@ -269,7 +275,7 @@ class AnalyticExecutor:
 
         hand = HandMotion(actual, planned.start, planned.end, planned.breaks)
         sim = simulate_pinch(hand, self._r_true, self.params, mu=self.config.true_mu,
-                             settle_time=0.5)
+                             settle_time=0.5, onset_hold_speed=self.config.onset_hold_speed)
         noise = self._rng.normal(0.0, 1.0, sim.r_f_B.shape) * np.asarray(
             self.config.measurement_noise_std)
         measured = sim.r_f_B + noise

@@ -732,8 +732,9 @@ def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None):
     keeping the best (lowest utilisation among feasible, else lowest violation).
     """
     start = time.perf_counter()
-    guesses = ([np.asarray(guess, float)[:15]] if guess is not None
-               else problem.initial_guess(count=problem.config.max_starts))
+    # initial_guess(count=1) returns one array, not a list: make rows either way.
+    guesses = np.atleast_2d(np.asarray(guess, float)[:15] if guess is not None
+                            else problem.initial_guess(count=problem.config.max_starts))
     best = None
     total_evaluations = 0
     for attempt, g in enumerate(guesses):

@@ -1,0 +1,156 @@
+"""Iterative planning and execution on the analytic executor (Secs. 4.7.2-4.7.3)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_slide.params import ArmLimits, PinchGraspParams
+from drake_slide.pinch_sim import HandMotion, simulate_pinch
+from planning.arm3r import Arm3R
+from planning.iterate import (
+    AnalyticExecutor,
+    AnalyticExecutorConfig,
+    iterate_regrasp,
+    pose_error,
+)
+from planning.problems import THESIS_GOAL, THESIS_INIT, trial_initial_grasps
+from planning.regrasp_program import PlannerConfig, plan_dynamic_regrasp
+
+ITERATIONS = 3
+# Executor seed of the convergence run: 8 s here (seed 0 is 18 s: one replan needs all
+# three starts). Measured with it, true errors to the goal (position norm, |theta|):
+# 24.6 -> 22.75 -> 19.99 -> 19.03 mm and 16.0 -> 14.3 -> 11.5 -> 10.8 deg, i.e. final /
+# initial = 0.77 and 0.68. The slow decrease is the under-estimated friction
+# (planning 0.16, true 0.17): the slide re-sticks early and undershoots (Sec. 4.7.1).
+CONVERGENCE_SEED = 1
+POSITION_RATIO_MAX = 0.85
+ANGLE_RATIO_MAX = 0.8
+# Onset hold at 1e-4 m/s vs the exact model in a fast case (sharp slip onset at T1,
+# mu 0.17): measured 4.0e-6 m and 8.1e-5 rad (0.005 deg) in the final pose, linear in
+# the hold speed (1e-5 m/s: 4e-7 m); small beside the executor's 0.5 mm noise.
+HOLD_ATOL = (1e-5, 2e-4)
+
+
+@pytest.fixture(scope="module")
+def report():
+    executor = AnalyticExecutor(THESIS_INIT,
+                                config=AnalyticExecutorConfig(seed=CONVERGENCE_SEED))
+    return iterate_regrasp(executor, THESIS_GOAL, iterations=ITERATIONS)
+
+
+def _norms(err):
+    return 1e3 * math.hypot(err[0], err[1]), abs(math.degrees(err[2]))
+
+
+def test_every_iteration_plans_and_executes(report):
+    assert report.stopped_because == f"completed {ITERATIONS} iterations"
+    assert [r.index for r in report.records] == list(range(ITERATIONS))
+    for rec in report.records:
+        assert rec.plan_success, rec.plan_reason
+        assert rec.execution is not None and rec.execution.success, rec.execution.reason
+        assert rec.planning_time > 0
+        assert np.all(rec.phase_times > 0)
+    # Each iteration starts where the previous one ended.
+    for prev, nxt in zip(report.records, report.records[1:]):
+        np.testing.assert_array_equal(nxt.r_start_true, prev.r_end_true,
+                                      err_msg=f"iteration {nxt.index} start")
+
+
+def test_error_to_the_goal_falls_over_the_iterations(report):
+    errors = [_norms(report.records[0].error_before(THESIS_GOAL))]
+    errors += [_norms(rec.error_after(THESIS_GOAL)) for rec in report.records]
+    positions, angles = zip(*errors)
+    assert all(b < a for a, b in zip(positions, positions[1:])), positions
+    assert all(b < a for a, b in zip(angles, angles[1:])), angles
+    assert positions[-1] < POSITION_RATIO_MAX * positions[0], positions
+    assert angles[-1] < ANGLE_RATIO_MAX * angles[0], angles
+    final = _norms(report.final_error)
+    assert final == pytest.approx((positions[-1], angles[-1]))
+
+
+def test_summary_is_json_ready_and_in_labelled_units(report):
+    import json
+
+    summary = report.summary()
+    text = json.dumps(summary)
+    assert "error_after_mm_mm_deg" in text and "planning_time_s" in text
+    first = summary["iterations"][0]["error_before_mm_mm_deg"]
+    np.testing.assert_allclose(first[2], math.degrees(
+        report.records[0].error_before(THESIS_GOAL)[2]), err_msg="degrees in the summary")
+
+
+@pytest.mark.parametrize(
+    "planner_kwargs, goal, reason",
+    [
+        pytest.param({"arm": Arm3R(limits=ArmLimits().scaled(0.05)),
+                      "config": PlannerConfig(max_starts=1)}, THESIS_GOAL,
+                     "needs", id="infeasible-limits"),
+        pytest.param({}, [0.035, 0.0, math.pi], "gamma_max", id="goal-refused"),
+    ],
+)
+def test_loop_stops_with_the_reason_when_planning_fails(planner_kwargs, goal, reason):
+    executor = AnalyticExecutor(THESIS_INIT, config=AnalyticExecutorConfig(seed=0))
+    before = executor.true_relative_pose()
+    result = iterate_regrasp(executor, goal, iterations=3, planner_kwargs=planner_kwargs)
+    assert result.stopped_because == "planning failed at iteration 0"
+    assert len(result.records) == 1
+    rec = result.records[0]
+    assert not rec.plan_success and rec.execution is None and rec.plan is None
+    assert reason in rec.plan_reason, rec.plan_reason
+    np.testing.assert_array_equal(executor.true_relative_pose(), before,
+                                  err_msg="nothing was executed")
+    assert result.summary()["iterations"][0]["plan_reason"] == rec.plan_reason
+
+
+def test_loop_stops_early_at_the_goal():
+    config = AnalyticExecutorConfig(measurement_noise_std=(0.0, 0.0, 0.0))
+    executor = AnalyticExecutor(THESIS_GOAL, config=config)
+    result = iterate_regrasp(executor, THESIS_GOAL, iterations=3)
+    assert result.records == []
+    assert "within tolerance" in result.stopped_because
+
+
+@pytest.mark.parametrize("bad, match", [
+    ({"iterations": 0}, "iterations >= 1"),
+    ({"executor": object()}, "RegraspExecutor"),
+])
+def test_loop_rejects_bad_arguments(bad, match):
+    kwargs = {"executor": AnalyticExecutor(THESIS_INIT), "iterations": 2, **bad}
+    with pytest.raises(ValueError, match=match):
+        iterate_regrasp(kwargs.pop("executor"), THESIS_GOAL, **kwargs)
+
+
+def test_executor_is_seeded():
+    a = AnalyticExecutor(THESIS_INIT, config=AnalyticExecutorConfig(seed=7))
+    b = AnalyticExecutor(THESIS_INIT, config=AnalyticExecutorConfig(seed=7))
+    c = AnalyticExecutor(THESIS_INIT, config=AnalyticExecutorConfig(seed=8))
+    ma, mb, mc = (e.measure_relative_pose() for e in (a, b, c))
+    np.testing.assert_array_equal(ma, mb, err_msg="same seed, same measurement")
+    assert not np.array_equal(ma, mc)
+    np.testing.assert_array_equal(pose_error(ma, ma), 0.0)
+
+
+def test_trial_initial_grasps_are_seeded_and_near_the_thesis_start():
+    first = trial_initial_grasps(5, seed=3)
+    again = trial_initial_grasps(5, seed=3)
+    for r, s in zip(first, again):
+        np.testing.assert_array_equal(r, s)
+        err = pose_error(r, THESIS_INIT)
+        assert np.all(np.abs(err[:2]) <= 0.003) and abs(math.degrees(err[2])) <= 3.0
+
+
+def test_onset_hold_changes_a_sharp_onset_negligibly():
+    """The executor's onset hold (1e-4 m/s) against the exact model at mu = 0.17."""
+    plan = plan_dynamic_regrasp(THESIS_INIT, THESIS_GOAL, validate=False)
+    t1, t12 = plan.sliding_interval
+    hand = HandMotion.from_trajectory(plan.q_hand, breaks=(t1, t12))
+    params = PinchGraspParams()
+    exact = simulate_pinch(hand, THESIS_INIT, params, mu=0.17, settle_time=0.5)
+    held = simulate_pinch(hand, THESIS_INIT, params, mu=0.17, settle_time=0.5,
+                          onset_hold_speed=AnalyticExecutorConfig().onset_hold_speed)
+    err = pose_error(held.final_r_f_B, exact.final_r_f_B)
+    np.testing.assert_allclose(err[:2], 0.0, atol=HOLD_ATOL[0], err_msg="x, y [m]")
+    np.testing.assert_allclose(err[2], 0.0, atol=HOLD_ATOL[1], err_msg="theta [rad]")
+    with pytest.raises(ValueError, match="onset_hold_speed"):
+        simulate_pinch(hand, THESIS_INIT, params, onset_hold_speed=-1.0)
