@@ -91,6 +91,7 @@ def plan_summary(plan, *, config, wall_time: float) -> dict:
     """JSON-ready summary of a plan (success or failure), units in the key names."""
     res = dict(plan.constraint_residuals)
     utilisation = res.pop("utilisation", None)
+    slip_margin = res.pop("slip_margin", None)
     failed = sorted(k for k, v in res.items() if v > config.feasibility_tolerance)
     summary = {
         "success": bool(plan.success),
@@ -107,6 +108,8 @@ def plan_summary(plan, *, config, wall_time: float) -> dict:
         "wall_time_s": float(wall_time),
         "utilisation": None if utilisation is None else float(utilisation),
         "utilisation_limit": float(config.limit_scale),
+        # The slide still starts with friction up to this fraction above the planner's.
+        "slip_margin": None if slip_margin is None else float(slip_margin),
         "residuals": {k: float(v) for k, v in res.items()},
         "failed_constraints": failed,
         "validated": plan.validation is not None,
@@ -167,6 +170,9 @@ def _report(summary: dict) -> None:
     if util is not None:
         print(f"utilisation: {util:.3f} of the Table 4.1 velocity/acceleration limits "
               f"(allowed {summary['utilisation_limit']:g})")
+    if summary.get("slip_margin") is not None:
+        print(f"slip margin: the slide starts with friction up to "
+              f"{100 * summary['slip_margin']:.0f} % above the planned mu")
     if summary["success"]:
         t1, t2, t3 = summary["phase_times_s"]
         h1, h2, h3 = summary["thesis_phase_times_s"]

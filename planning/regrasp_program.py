@@ -88,6 +88,12 @@ class PlannerConfig:
     # satisfy gauge >= 1 + slip_margin: the slide still starts if the real friction is
     # up to that fraction higher than planned (the role of a_f > a_o in Theorem 1).
     slip_margin: float = 0.1
+    # After a plan within the limits is found, a second solve spends the remaining arm
+    # budget (s <= limit_scale) on robustness: it maximises the slip margin up to this.
+    max_slip_margin: float = 0.5
+    # Major-iteration budget of that robust solve (its result is kept only if feasible
+    # and better, so it need not converge tightly).
+    robust_max_iterations: int = 60
     # Fraction of the Table 4.1 velocity/acceleration limits used by the planner.
     limit_scale: float = 0.9
     # Joint position margin kept from the mechanical stops (room for tracking error) [rad].
@@ -134,6 +140,7 @@ class PlannerConfig:
             )
         check_in_range("stick_margin", self.stick_margin, 0.0, 0.9)
         check_in_range("slip_margin", self.slip_margin, 0.0, 5.0)
+        check_in_range("max_slip_margin", self.max_slip_margin, 0.0, 5.0)
         check_in_range("limit_scale", self.limit_scale, 0.1, 1.0)
         check_in_range("min_phase_time", self.min_phase_time, 0.001, self.max_phase_time)
         for name in ("guess_spin_rates", "guess_slide_times"):
@@ -390,13 +397,14 @@ class RegraspProblem:
         limit. Works on floats and Duals.
         """
         z, util = x[:15], x[15]
+        margin = x[16] if len(x) > 16 else self.config.slip_margin
         ph1, ph2, ph3 = self.motion(z)
         out = {}
         for name, phase, gls in (("stick_phase1", ph1, self.gls_init),
                                  ("stick_phase3", ph3, self.gls_goal)):
             wrench = self.required_wrench_body(phase)
             out[name] = (1.0 - self.config.stick_margin) - _gauge(gls, wrench)
-        out["slip_onset"] = self._slip_onset(ph2)
+        out["slip_onset"] = self._slip_onset(ph2, margin)
         pose = _concat([ph1.q_f, ph2.q_f, ph3.q_f])
         pose_d = _concat([ph1.q_f_dot, ph2.q_f_dot, ph3.q_f_dot])
         pose_dd = _concat([ph1.q_f_ddot, ph2.q_f_ddot, ph3.q_f_ddot])
@@ -416,7 +424,7 @@ class RegraspProblem:
             out[name] = _concat([upper.reshape(-1), lower.reshape(-1)])
         return out
 
-    def _slip_onset(self, ph2: PhaseSamples):
+    def _slip_onset(self, ph2: PhaseSamples, margin):
         """gauge(sticking wrench for the planned hand motion) - (1 + slip_margin) >= 0."""
         idx = self.onset_nodes
         pieces = []
@@ -433,7 +441,7 @@ class RegraspProblem:
                                    None, _row(qdd_o), None, None, None)
             pieces.append(_gauge(gls, self.required_wrench_body(samples)))
         onset = _concat(pieces)
-        return onset - (1.0 + self.config.slip_margin)
+        return onset - (1.0 + margin)
 
     def utilisation(self, z) -> float:
         """Largest |joint velocity or acceleration| / limit over the samples (floats)."""
@@ -607,12 +615,29 @@ class _Evaluator:
         return constraint
 
 
-def _objective_weights(problem: RegraspProblem) -> np.ndarray:
-    """Linear cost c . x: the utilisation s plus time_weight per second of motion."""
-    c = np.zeros(16)
+def _objective_weights(problem: RegraspProblem, robust: bool = False) -> np.ndarray:
+    """Linear cost c . x: time_weight per second of motion plus the utilisation s
+    (first solve, x = [z, s]) or minus the slip margin m (robust solve, x = [z, s, m])."""
+    c = np.zeros(17 if robust else 16)
     c[:3] = problem.config.time_weight
-    c[15] = 1.0
+    if robust:
+        c[16] = -1.0
+    else:
+        c[15] = 1.0
     return c
+
+
+def _variable_bounds(problem: RegraspProblem, robust: bool):
+    cfg = problem.config
+    low = np.full(17 if robust else 16, -np.inf)
+    high = np.full_like(low, np.inf)
+    low[:3], high[:3] = cfg.min_phase_time, cfg.max_phase_time
+    if robust:
+        low[15], high[15] = 0.0, cfg.limit_scale
+        low[16], high[16] = cfg.slip_margin, cfg.max_slip_margin
+    else:
+        low[15] = cfg.utilisation_floor
+    return low, high
 
 
 def _start(problem: RegraspProblem, guess: np.ndarray) -> np.ndarray:
@@ -622,16 +647,19 @@ def _start(problem: RegraspProblem, guess: np.ndarray) -> np.ndarray:
     return np.concatenate([guess, [s0]])
 
 
-def _build_program(problem: RegraspProblem, x0: np.ndarray):
+def _build_program(problem: RegraspProblem, x0: np.ndarray, robust: bool = False):
     cfg = problem.config
     prog = MathematicalProgram()
     x = prog.NewContinuousVariables(15, "z")
     util = prog.NewContinuousVariables(1, "s")
     xs = np.concatenate([x, util])
-    prog.AddBoundingBoxConstraint(cfg.min_phase_time, cfg.max_phase_time, x[:3]).evaluator(
+    if robust:
+        xs = np.concatenate([xs, prog.NewContinuousVariables(1, "m")])
+    low, high = _variable_bounds(problem, robust)
+    prog.AddBoundingBoxConstraint(low[:3], high[:3], x[:3]).evaluator(
     ).set_description("phase_time_bounds")
-    prog.AddBoundingBoxConstraint(cfg.utilisation_floor, np.inf, util).evaluator(
-    ).set_description("s_floor")
+    prog.AddBoundingBoxConstraint(low[15:], high[15:], xs[15:]).evaluator(
+    ).set_description("utilisation_and_margin_bounds")
     evaluator = _Evaluator(problem)
     sizes = {k: v.val.size for k, v in problem.constraints(seed(x0)).items()}
     for name in CONSTRAINT_NAMES:
@@ -640,7 +668,7 @@ def _build_program(problem: RegraspProblem, x0: np.ndarray):
             description=name,
         )
         binding.evaluator().set_description(name)
-    prog.AddLinearCost(_objective_weights(problem), 0.0, xs)
+    prog.AddLinearCost(_objective_weights(problem, robust), 0.0, xs)
     if cfg.regularisation > 0:
         scale = np.array([0.1] * 3 + [0.05, 0.05, 0.3] * 2 + [0.5, 0.5, 3.0] + [0.05, 0.05, 0.3])
         prog.AddQuadraticErrorCost(np.diag(cfg.regularisation / scale**2), x0[:15], x)
@@ -660,12 +688,12 @@ def residuals(problem: RegraspProblem, z: np.ndarray) -> dict:
     return out
 
 
-def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray):
+def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray, robust: bool = False):
     """The same program with scipy's SLSQP (the Python counterpart of fmincon SQP)."""
     from scipy.optimize import minimize
 
     evaluator = _Evaluator(problem)
-    c = _objective_weights(problem)
+    c = _objective_weights(problem, robust)
     cons = []
     for name in CONSTRAINT_NAMES:
         cons.append({
@@ -674,25 +702,31 @@ def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray):
             "jac": (lambda v, n=name: evaluator.values(v)[n].grad),
         })
     cfg = problem.config
-    bounds = [(cfg.min_phase_time, cfg.max_phase_time)] * 3 + [(None, None)] * 12 + [(0, None)]
+    low, high = _variable_bounds(problem, robust)
+    bounds = [(None if not np.isfinite(lo) else lo, None if not np.isfinite(hi) else hi)
+              for lo, hi in zip(low, high)]
     res = minimize(
         lambda v: float(c @ v), x0, jac=lambda v: c, method="SLSQP", bounds=bounds,
-        constraints=cons, options={"maxiter": cfg.max_iterations, "ftol": 1e-9},
+        constraints=cons,
+        options={"maxiter": cfg.robust_max_iterations if robust else cfg.max_iterations,
+                 "ftol": 1e-9},
     )
     return res.x, bool(res.success), str(res.message), evaluator.evaluations
 
 
-def _solve_once(problem: RegraspProblem, guess: np.ndarray):
-    x0 = _start(problem, guess)
+def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
+                x0: np.ndarray | None = None, robust: bool = False):
+    x0 = _start(problem, guess) if x0 is None else x0
     cfg = problem.config
     if cfg.solver == "slsqp":
-        x, ok, status, evaluations = _solve_slsqp(problem, x0)
+        x, ok, status, evaluations = _solve_slsqp(problem, x0, robust)
         return x, ok, status, evaluations
-    prog, xs, evaluator = _build_program(problem, x0)
+    prog, xs, evaluator = _build_program(problem, x0, robust)
     options = SolverOptions()
     if cfg.solver == "snopt":
         solver = SnoptSolver()
-        options.SetOption(solver.solver_id(), "Major iterations limit", cfg.max_iterations)
+        options.SetOption(solver.solver_id(), "Major iterations limit",
+                          cfg.robust_max_iterations if robust else cfg.max_iterations)
         options.SetOption(solver.solver_id(), "Major feasibility tolerance", 1e-7)
         options.SetOption(solver.solver_id(), "Major optimality tolerance",
                           cfg.optimality_tolerance)
@@ -700,7 +734,8 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray):
             options.SetOption(solver.solver_id(), "Scale option", cfg.snopt_scale_option)
     else:
         solver = IpoptSolver()
-        options.SetOption(solver.solver_id(), "max_iter", cfg.max_iterations)
+        options.SetOption(solver.solver_id(), "max_iter",
+                          cfg.robust_max_iterations if robust else cfg.max_iterations)
         options.SetOption(solver.solver_id(), "print_level", 0)
         options.SetOption(solver.solver_id(), "tol", 1e-6)
         options.SetOption(solver.solver_id(), "constr_viol_tol", 1e-8)
@@ -750,6 +785,27 @@ def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None):
     return x, ok, status, total_evaluations, time.perf_counter() - start
 
 
+def robustify(problem: RegraspProblem, x: np.ndarray):
+    """Second solve: maximise the slip margin m with s <= limit_scale, from a plan x = [z, s].
+
+    Returns (x_robust = [z, s, m] or None when it did not improve, status, evaluations,
+    seconds). The first solve found the least arm a plan needs; this one spends the
+    rest on making the slide start even with friction up to m above the planner's
+    (the relative accelerations grow, like a_f > a_o in Theorem 1), so executions with
+    under-estimated friction undershoot less.
+    """
+    cfg = problem.config
+    start = time.perf_counter()
+    if cfg.max_slip_margin <= cfg.slip_margin:
+        return None, "robust solve disabled", 0, 0.0
+    x0 = np.concatenate([x[:15], [min(float(x[15]), cfg.limit_scale), cfg.slip_margin]])
+    xr, ok, status, evaluations = _solve_once(problem, x0=x0, robust=True)
+    elapsed = time.perf_counter() - start
+    if not (np.all(np.isfinite(xr)) and _acceptable(problem, xr[:15])) or xr[16] <= cfg.slip_margin:
+        return None, status, evaluations, elapsed
+    return xr, status, evaluations, elapsed
+
+
 def plan_dynamic_regrasp(
     r_init,
     r_goal,
@@ -780,7 +836,7 @@ def plan_dynamic_regrasp(
     res = residuals(problem, z)
     res["utilisation"] = utilisation
     failed = [f"{k} violated by {v:.3g}" for k, v in res.items()
-              if k != "utilisation" and v > config.feasibility_tolerance]
+              if k not in ("utilisation", "slip_margin") and v > config.feasibility_tolerance]
     base = dict(
         r_init=problem.r_init, r_goal=problem.r_goal, params=params, limits=arm.limits,
         solver=config.solver, solver_status=status, solve_time=elapsed,
@@ -795,8 +851,21 @@ def plan_dynamic_regrasp(
             success=False, reason=reason, phase_times=np.zeros(3), q_object=None, q_hand=None,
             r_f_B=None, joint_q=None, **base,
         )
+    xr, status_r, evaluations_r, elapsed_r = robustify(problem, x)
+    elapsed += elapsed_r
+    evaluations += evaluations_r
+    margin = config.slip_margin
+    if xr is not None:
+        z, margin = xr[:15], float(xr[16])
+        res = residuals(problem, z)
+        res["utilisation"] = float(xr[15])
+        base.update(decision_variables=z, constraint_residuals=res,
+                    solver_status=status + "; robust solve: " + status_r)
+    res["slip_margin"] = margin
+    base["solve_time"] = elapsed
     plan = build_plan(problem, z, knot_dt=knot_dt, **base)
-    plan.reason = f"solved by {config.solver} in {elapsed:.3f} s ({evaluations} evaluations)"
+    plan.reason = (f"solved by {config.solver} in {elapsed:.3f} s ({evaluations} evaluations); "
+                   f"slip margin {margin:.2f}")
     if validate:
         from planning.validation import validate_plan
 
@@ -829,10 +898,20 @@ def _refined(problem, config, z, elapsed, knot_dt, base, first_validation):
     z = x[:15]
     res = residuals(finer, z)
     res["utilisation"] = float(x[15])
+    res["slip_margin"] = config.slip_margin
+    feasible = all(v <= config.feasibility_tolerance for k, v in res.items()
+                   if k not in ("utilisation", "slip_margin"))
+    if feasible:
+        xr, _, _, more = robustify(finer, x)
+        elapsed += more
+        if xr is not None:
+            z = xr[:15]
+            res = residuals(finer, z)
+            res["utilisation"], res["slip_margin"] = float(xr[15]), float(xr[16])
     base = dict(base, solver_status=status + " (refined)", solve_time=elapsed,
                 constraint_residuals=res, decision_variables=z)
     failures = [k for k, v in res.items()
-                if k != "utilisation" and v > config.feasibility_tolerance]
+                if k not in ("utilisation", "slip_margin") and v > config.feasibility_tolerance]
     if not failures:
         plan = build_plan(finer, z, knot_dt=knot_dt, **base)
         plan.validation = validate_plan(plan, problem=finer)
