@@ -10,7 +10,9 @@ does.
   frame) from the joint encoders and the forward kinematics (Sec. 4.7.1: "the finger
   poses were calculated from the recorded joint angles and the forward kinematics").
 * :meth:`StationExecutor.execute` refuses a plan whose joint trajectory breaks the arm's
-  limits (before simulating; the error names the joint, the time and the limit), moves
+  limits, or whose approach or motion would sweep the object within
+  ``executor.min_clearance`` of the WAM's links (:mod:`hardware_sim.clearance`), before
+  simulating (the error names the joint or link, the time and the limit), moves
   the arm slowly (minimum jerk, sticking) from its current command to the plan's start
   configuration, runs the plan, holds ``executor.settle_time`` and returns an
   :class:`~planning.executor.ExecutionResult`: measured and true r_f^B(t) on the plan's
@@ -29,6 +31,7 @@ from pydrake.systems.framework import EventStatus
 
 from drake_slide.params import ArmLimits
 from drake_slide.planar_dynamics import relative_pose_body
+from hardware_sim.clearance import ClearanceChecker
 from hardware_sim.controller import PLANAR_JOINT_INDICES, joint_reference, minimum_jerk_duration
 from hardware_sim.models import PLATE_THICKNESS, planar_wam_positions
 from hardware_sim.scenario import Scenario
@@ -102,6 +105,8 @@ class StationExecutor:
         self._nq = plant.num_positions()
         self._command = self.station.initial_wam_positions.copy()
         self._theta_ref = float(scenario.initial.grasp.r_f_B[2])
+        self._last_measured = scenario.initial.grasp.r_f_B.copy()
+        self._clearance: ClearanceChecker | None = None
         self._lost: tuple[float, str] | None = None
         self._next_check = 0.0
         self.results: list[ExecutionResult] = []
@@ -205,6 +210,7 @@ class StationExecutor:
         r = relative_pose_body(q_object, planar_pose(X_WF))
         r[2] = self._continuous(r[2])
         self._theta_ref = float(r[2])
+        self._last_measured = r.copy()
         return r
 
     def true_relative_pose(self) -> np.ndarray:
@@ -234,9 +240,10 @@ class StationExecutor:
         t_begin = self.time
         reference = joint_reference(t0=t_begin, q_now=self._command, q_start=q_start,
                                     approach_duration=approach, joint_q=joint_q, hold=hold)
-        self.station.controller.set_reference(reference)
         t_plan0 = t_begin + approach
         duration = joint_q.end_time() - joint_q.start_time()
+        self.check_clearance(plan, reference, t_begin=t_begin, t_plan0=t_plan0)
+        self.station.controller.set_reference(reference)
         t_end = t_plan0 + duration + config.settle_time
         completed = self._advance(t_end)
         self._command = reference.value(reference.end_time())[:, 0]
@@ -245,6 +252,46 @@ class StationExecutor:
                               sim_start=t_begin)
         self.results.append(result)
         return result
+
+    def check_clearance(self, plan: DynamicRegraspPlan, reference, *, t_begin: float,
+                        t_plan0: float) -> float:
+        """Raise ``ValueError`` when the approach or the plan brings the object closer than
+        ``executor.min_clearance`` to a WAM link; return the smallest distance found
+        (inf when nothing came within the limit).
+
+        The approach is checked with the object at the last measured grasp, the plan with
+        the object at the plan's r_f^B(t), every ``executor.clearance_check_period``.
+        """
+        config = self.scenario.executor
+        if self._clearance is None:
+            self._clearance = ClearanceChecker(self.station)
+        limit, dt = config.min_clearance, config.clearance_check_period
+        start = plan.joint_q.start_time()
+        t_end = t_plan0 + plan.joint_q.end_time() - start
+        phases = []
+        if t_plan0 > t_begin:
+            times = np.append(np.arange(t_begin, t_plan0, dt), t_plan0)
+            phases.append(("the approach to the plan's start", times,
+                           np.tile(self._last_measured, (times.size, 1))))
+        times = np.append(np.arange(t_plan0, t_end, dt), t_end)
+        relative = np.array([plan.r_f_B.value(start + t - t_plan0)[:, 0] for t in times])
+        phases.append(("the plan", times, relative))
+        smallest = math.inf
+        for what, times, relative in phases:
+            q = np.array([reference.value(t)[:, 0] for t in times])
+            distance, link, t = self._clearance.closest(times, q, relative,
+                                                        max_distance=limit)
+            if distance < limit:
+                raise ValueError(
+                    f"plan: the object would come {1e3 * distance:.1f} mm from WAM {link} "
+                    f"during {what} at t = {t - t_plan0:.3f} s on the plan's clock, which "
+                    f"breaks 'clearance >= executor.min_clearance = {1e3 * limit:g} mm' (the "
+                    "executor refuses the plan before simulating; a plan that folds the "
+                    "elbow sweeps the plate into the arm: plan with a larger "
+                    "Arm3R.min_elbow_angle, see hardware_sim.regrasp)"
+                )
+            smallest = min(smallest, distance)
+        return smallest
 
     def _failed_before(self, plan, wall_start) -> ExecutionResult:
         t, why = self._lost
@@ -265,10 +312,17 @@ class StationExecutor:
         n = times.shape[0]
         q_object = np.zeros((n, 3))
         q_hand = np.zeros((n, 3))
+        v_hand = np.zeros((n, 3))
+        plant, context = self.station.plant, self._fk_context
         for i in range(n):
-            X_WB, X_WF = self._poses_from_positions(states[: self._nq, i])
+            plant.SetPositionsAndVelocities(context, states[:, i])
+            X_WB = plant.EvalBodyPoseInWorld(context, self._object_body)
+            X_WF = self._pad_frame.CalcPoseInWorld(context)
+            V_WF = self._pad_frame.CalcSpatialVelocityInWorld(context)
             q_object[i] = planar_pose(X_WB)
             q_hand[i] = planar_pose(X_WF)
+            v_hand[i] = (V_WF.translational()[0], V_WF.translational()[1],
+                         V_WF.rotational()[2])
         r_true = relative_pose_body(q_object, q_hand)
         r_true[:, 2] = self._theta_ref + np.unwrap(_wrap(r_true[:, 2] - self._theta_ref))
         # Measured: CAF estimates at their tick times, hand from the encoders then.
@@ -315,7 +369,8 @@ class StationExecutor:
             "station_time_plan_start": t_plan0,
             "approach_duration": approach,
             "t_true": t_rel,
-            "q_hand_actual": q_hand,
+            "q_hand_actual": q_hand,  # [x, y, theta] at every plant step, theta wrapped
+            "v_hand_actual": v_hand,  # its time derivative (from the joint velocities)
             "q_object_true": q_object,
             "t_measured": t_query - t_plan0,
             "q_object_measured": q_object_measured,

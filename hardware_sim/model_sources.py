@@ -145,7 +145,7 @@ GRAVITY = 9.81  # Drake's default gravity [m/s^2]
 PAD_HYDROELASTIC_MODULUS = 1.0e6  # [Pa]
 PAD_RESOLUTION_HINT = 0.02  # [m] (chosen for real time; see scenario.ContactConfig)
 PAD_HUNT_CROSSLEY_DISSIPATION = 3.0  # [s/m]
-DEFAULT_FRICTION = 0.19  # [-], the station's "true" friction (see scenario.py)
+DEFAULT_FRICTION = 0.17  # [-], the station's "true" friction (see scenario.py)
 
 # --- object ---------------------------------------------------------------------------
 

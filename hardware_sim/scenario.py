@@ -15,8 +15,12 @@ Why the simulated friction differs from the planner's: the thesis measured
 mu-hat = 0.34 but planned with an underestimated mu = 0.16 (Table 4.2, Sec. 4.7.1) and
 saw *mild* undershoot, so the friction that acted while sliding was much closer to 0.16
 than to 0.34 (a quasi-static mu-hat overstates kinetic pad friction). The station's
-"true" mu defaults to 0.19: a plan made with 0.16 then undershoots by roughly the
-thesis' margin, which the iterative replanning of Sec. 4.7.2 has to remove.
+"true" mu defaults to 0.17, 6 % above the planner's 0.16: a plan made with 0.16 then
+undershoots (more friction decelerates the slide sooner), which the iterative
+replanning of Sec. 4.7.2 has to remove. It stays inside the planner's slip-onset margin
+(``PlannerConfig.slip_margin``, at least 10 %: the planned slide still starts when the
+real friction is that much higher; the planner's robust second solve raises it where
+the rate limits allow, 0.28-0.47 on the default run), so the planned slides do start.
 """
 
 # No "from __future__ import annotations": pydrake.common.yaml reads the field types of
@@ -62,8 +66,9 @@ class ContactConfig:
     """Pad-object contact of the physics (hydroelastic patches, Sec. 4.6)."""
 
     # Coulomb friction coefficient between the pads and the object, the physics'
-    # "true" value (static = kinetic, Sec. 2.2) [-]. See the module notes for 0.19.
-    friction: float = 0.19
+    # "true" value (static = kinetic, Sec. 2.2) [-]. 0.17 = 6 % above the planner's
+    # 0.16, inside its slip-onset margin (>= 10 %); see the module notes.
+    friction: float = 0.17
     # Hydroelastic modulus of the compliant pads [Pa] (the plate is rigid).
     pad_hydroelastic_modulus: float = 1.0e6
     # Tetrahedral mesh resolution hint of the compliant pads [m]. Measured on 2 cores:
@@ -274,6 +279,12 @@ class ExecutorConfig:
     grasp_loss_height: float = 0.005
     # Period of the grasp-loss check during a simulation [s].
     grasp_check_period: float = 0.005
+    # Smallest distance allowed between the object and the WAM's links along the
+    # approach and the plan, checked before simulating with the object where the plan
+    # puts it (a plate swept into the arm is knocked out of the grasp) [m].
+    min_clearance: float = 0.005
+    # Sample period of that check [s].
+    clearance_check_period: float = 0.01
 
     def validate(self, path: str) -> None:
         check_positive(f"{path}.initial_settle_time", self.initial_settle_time, allow_zero=True)
@@ -284,6 +295,9 @@ class ExecutorConfig:
                        low_open=True)
         check_positive(f"{path}.grasp_loss_height", self.grasp_loss_height)
         check_positive(f"{path}.grasp_check_period", self.grasp_check_period)
+        check_in_range(f"{path}.min_clearance", self.min_clearance, 0.0, 0.5)
+        check_in_range(f"{path}.clearance_check_period", self.clearance_check_period,
+                       1e-4, 1.0)
 
 
 @dataclasses.dataclass

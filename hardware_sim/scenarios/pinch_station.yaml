@@ -3,8 +3,10 @@
 # Load one with hardware_sim.scenario.load_scenario(scenario_name=..., scenario_text=...).
 
 # The built-in defaults: the thesis' one-shot initial grasp r_init = [-0.011 m, -0.022 m,
-# 164 deg] (Sec. 4.7.1), simulated friction 0.19 (planner: 0.16), 500 Hz control, 360 Hz
-# vision with the delays of Sec. 3.2.1, CAF m = n = 10.
+# 164 deg] (Sec. 4.7.1), simulated ("true") friction 0.17 (planner: 0.16; 6 % more, inside
+# the planner's slip-onset margin of at least 10 %, so the planned slides start and
+# undershoot mildly, as the thesis saw), 500 Hz control, 360 Hz vision with the delays of
+# Sec. 3.2.1, CAF m = n = 10.
 Default: {}
 
 # The object centred between the pads (gamma = 0): no torsion-force coupling, the setting
@@ -85,6 +87,8 @@ OneOfEverything:
     grasp_loss_tilt_deg: 15.0
     grasp_loss_height: 0.004
     grasp_check_period: 0.01
+    min_clearance: 0.004
+    clearance_check_period: 0.02
   visualization:
     meshcat: false
     replay_html: ""
