@@ -16,11 +16,23 @@
 
 Both runs of a pair restart from the same settled state on every repeat and alternate,
 so machine noise hits both.
+
+* ``regrasp.default_wall``: wall time of the default ``drake-slide regrasp`` (the
+  thesis regrasp, 3 iterations on the station, figures and replay.html written to a
+  temporary folder), run once in-process (process start-up and imports excluded, about
+  2 s). Target <= 120 s. Baseline: the same 3 iterations, same planner, on the
+  analytic executor (``planning.iterate.AnalyticExecutor``, true mu 0.17). One repeat
+  each: a run takes most of a minute. ``--quick`` runs 1 iteration (no target).
 """
 
 from __future__ import annotations
 
+import argparse
+import contextlib
+import io
+import json
 import math
+import tempfile
 import time
 
 import numpy as np
@@ -206,3 +218,51 @@ def bench_station_overhead(quick: bool) -> BenchResult:
                "station CPU s per simulated s": round(timer.cpu_per_second("station"), 4),
                "bare plant CPU s per simulated s": round(timer.cpu_per_second("bare"), 4)},
     )
+
+
+@register("regrasp.default_wall", "default `drake-slide regrasp` wall time (target <= 120 s)")
+def bench_regrasp_default_wall(quick: bool) -> BenchResult:
+    from hardware_sim import commands_regrasp
+    from hardware_sim.regrasp import StationPlanner
+    from planning.iterate import AnalyticExecutor, iterate_regrasp
+    from planning.problems import THESIS_GOAL, THESIS_INIT
+
+    iterations = 1 if quick else 3
+    parser = argparse.ArgumentParser()
+    commands_regrasp.add_arguments(parser)
+    outcome = {}
+
+    def station_run():
+        with tempfile.TemporaryDirectory() as out:
+            args = parser.parse_args(["--out", out, "--quiet", "--json",
+                                      "--iterations", str(iterations)])
+            text = io.StringIO()
+            with contextlib.redirect_stdout(text):
+                code = commands_regrasp.run(args)
+            if code != 0:
+                raise RuntimeError(f"drake-slide regrasp exited with {code}")
+            outcome["station"] = json.loads(text.getvalue())
+
+    def analytic_run():
+        report = iterate_regrasp(AnalyticExecutor(THESIS_INIT), THESIS_GOAL,
+                                 iterations=iterations, planner=StationPlanner())
+        outcome["analytic"] = report.summary()
+
+    result = compare(
+        name="regrasp.default_wall",
+        description=f"default drake-slide regrasp ({iterations} iteration(s) on the station, "
+                    "figures, replay), wall s",
+        run=station_run, baseline=analytic_run,
+        baseline_name=f"the same {iterations} iteration(s) on the analytic executor",
+        unit="s", repeats=1, warmup=False, limit=None if quick else 120.0)
+    station = outcome["station"]
+    result.extra.update({
+        "final error, station [mm, mm, deg]": [round(v, 2) for v in
+                                               station["final_error_true_mm_mm_deg"]],
+        "final error, analytic executor [mm, mm, deg]": [
+            round(v, 2) for v in outcome["analytic"]["final_error_mm_mm_deg"]],
+        "station sim time [s]": round(station["timing_s"]["sim_total"], 2),
+        "planning time [s]": round(station["timing_s"]["planning_total"], 2),
+        "figures + replay [s]": round(station["timing_s"]["outputs"], 2),
+    })
+    return result
