@@ -28,9 +28,13 @@ The boundary conditions r_f^B(T1) = r_init, r_f^B(T1 + T2) = r_goal and rest at 
 ends hold by construction.
 
 The thesis solved this "root-finding problem" with fmincon from a heuristic guess. We
-solve it with SNOPT (default) or IPOPT, minimising the scaled distance to the same kind
-of heuristic guess (documented in :func:`initial_guess`): among the many feasible plans
-it returns the one nearest the 1-DOF template, which keeps motions moderate.
+solve it with SNOPT (default) or IPOPT from the same kind of heuristic guesses
+(documented in :func:`initial_guess`), in two stages. The first picks, among the many
+feasible plans, the gentlest: it minimises the utilisation s (the largest fraction of
+the Table 4.1 rate limits the motion uses) + ``time_weight`` x total time. The robust
+second solve starts from it and maximises the slip-onset margin m (the planned slide
+still starts when the true friction is (1 + m) times the planned one) with s allowed up
+to ``limit_scale``.
 Derivatives are exact (forward-mode dual numbers, vectorised over all samples).
 """
 
