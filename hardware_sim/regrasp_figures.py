@@ -18,11 +18,10 @@ and written atomically (temporary file + rename).
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
-from planning.spring_io import atomic_path
+from planning.figures import _new_figure, save_figure
 
 __all__ = [
     "finger_tracking_figure",
@@ -35,22 +34,6 @@ __all__ = [
 
 _SCALE = np.array([1e3, 1e3, 180.0 / math.pi])
 _LABELS = ("x [mm]", "y [mm]", r"$\theta$ [deg]")
-
-
-def _new_figure(width: float, height: float):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), dpi=110)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def save_figure(fig, path) -> Path:
-    """Write ``fig`` as PNG to ``path`` atomically."""
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png")
-    return Path(path)
 
 
 def _near(angles, reference):

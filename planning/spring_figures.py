@@ -4,11 +4,10 @@ Figures are built on ``matplotlib.figure.Figure`` with the Agg canvas (no pyplot
 state, no display) and written atomically (temporary file + rename).
 """
 
-from pathlib import Path
 
 import numpy as np
 
-from planning.spring_io import atomic_path
+from planning.figures import _new_figure, save_figure
 
 __all__ = [
     "fcmap_figure",
@@ -17,22 +16,6 @@ __all__ = [
     "snapshot_figure",
     "trajectory_figure",
 ]
-
-
-def _new_figure(width: float, height: float):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), dpi=110)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def save_figure(fig, path) -> Path:
-    """Write ``fig`` as PNG to ``path`` atomically."""
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png")
-    return Path(path)
 
 
 def fcmap_figure(fcmap, *, curve=None, plan=None, start=None, goal=None):
