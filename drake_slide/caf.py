@@ -186,7 +186,35 @@ class ConstantAccelerationFilter:
         # entries near 1e308, which the exact array test below then lets through.
         if not math.isfinite(x + y + z + roll + pitch + yaw):
             check_finite("pose", pose)
+        return self._store(t, values)
 
+    def add_values(self, t_receive: float, values: list) -> bool:
+        """:meth:`add` for a float time and a list of 6 floats, without array conversions.
+
+        The station's estimator feeds every sample through here. Anything else (another
+        type, a non-finite number) goes through :meth:`add`, which raises the same
+        errors; the stored result is identical to ``add(t_receive, values)``.
+        """
+        if type(t_receive) is float and type(values) is list and len(values) == POSE_SIZE:
+            try:
+                finite = math.isfinite(t_receive + sum(values))
+            except TypeError:
+                finite = False
+            if finite:
+                return self._store(t_receive, values)
+        return self.add(t_receive, values)
+
+    def copy(self) -> ConstantAccelerationFilter:
+        """An independent copy (the buffers copied; the cached fit, immutable, shared)."""
+        clone = object.__new__(type(self))
+        clone.__dict__.update(self.__dict__)
+        clone._times = self._times.copy()
+        clone._columns = self._columns.copy()
+        return clone
+
+    def _store(self, t: float, values: list) -> bool:
+        """Insert a validated sample: t finite, values 6 finite floats."""
+        x, y, z, roll, pitch, yaw = values
         count, times, cols = self._count, self._times, self._columns
         if count and t <= times.item(count - 1):
             return self._insert_not_newest(t, values)
@@ -293,8 +321,15 @@ class ConstantAccelerationFilter:
             raise ValueError(f"t_query = {t_query!r} is not a number") from err
         if not math.isfinite(tq):
             raise ValueError(f"t_query = {t_query!r} breaks 'finite'")
+        values, age = self.predict_values(tq)
+        return CafPrediction(np.array(values), age > self.max_age, age)
+
+    def predict_values(self, t_query: float) -> tuple[list, float]:
+        """:meth:`predict`'s pose as a list of 6 floats, and the age, for a finite float
+        ``t_query`` (not checked; the station's estimator calls it every tick)."""
         fit = self._fit or self._compute_fit()
         t_center, i00, i01, i02, i11, i12, i22, b0, b1, b2, t_newest, _ = fit
+        tq = t_query
         tau = tq - t_center
         tau2 = tau * tau
         # Weights g = M^-1 [1, tau, tau^2]; the prediction is g . (V^T Y).
@@ -302,14 +337,12 @@ class ConstantAccelerationFilter:
         g1 = i01 + i11 * tau + i12 * tau2
         g2 = i02 + i12 * tau + i22 * tau2
         x, y, z, roll, pitch, yaw = [g0 * p + g1 * q + g2 * r for p, q, r in zip(b0, b1, b2)]
-        pose = np.array((
+        return [
             x, y, z,
             _PI - (_PI - roll) % _TWO_PI,
             _PI - (_PI - pitch) % _TWO_PI,
             _PI - (_PI - yaw) % _TWO_PI,
-        ))
-        age = tq - t_newest
-        return CafPrediction(pose, age > self.max_age, age)
+        ], tq - t_newest
 
     def fit(self) -> QuadraticFit:
         """The current least-squares quadratic, with coefficients for velocity/acceleration."""

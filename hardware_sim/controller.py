@@ -10,9 +10,12 @@ runs at 500 Hz, like libbarrett's real-time loop, because its torque passes thro
   - tau_g(q)) of a *control model* -- the WAM with the gripper lumped into one rigid
   body of the same composite inertia, without the object -- at the measured q, v and
   the desired acceleration;
-* kp, kd are libbarrett's joint PD gains (``PidController`` with ki = 0; torque units),
-  tau_fb is libbarrett's ``control_signal_limit``, which saturates only the feedback part
-  (libbarrett adds gravity compensation after it), and tau_max the joint effort limits.
+* kp, kd are libbarrett's joint PD gains (torque units), computed by stateless C++
+  primitives with the arithmetic of Drake's ``PidController`` at ki = 0 (same numbers)
+  but without its integral, a continuous state that made the simulator integrate
+  between all events; tau_fb is libbarrett's ``control_signal_limit``, which saturates
+  only the feedback part (libbarrett adds gravity compensation after it), and tau_max
+  the joint effort limits.
 
 Timing: at tick t_k the hold samples the torque computed from the encoders at t_k; the
 plant's step at t_k still uses the previous sample, so a reading acts from the next
@@ -40,11 +43,13 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.polynomial import Polynomial
-from pydrake.systems.controllers import InverseDynamics, PidController
+from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
     ConstantVectorSource,
+    Demultiplexer,
+    Gain,
     PassThrough,
     Saturation,
     TrajectorySource,
@@ -217,16 +222,28 @@ def add_wam_controller(builder: DiagramBuilder, *, control_plant: MultibodyPlant
         acceleration_port = acceleration_source = inner.AddNamedSystem(
             "reference_acceleration", TrajectorySource(reference.derivative(2),
                                                        output_derivative_order=0))
-    pid = inner.AddNamedSystem("pd", PidController(
-        kp=np.asarray(config.kp, float), ki=np.zeros(7), kd=np.asarray(config.kd, float)))
+    # PD feedback kp (q_d - q) + kd (v_d - v) from stateless primitives: the same
+    # arithmetic as Drake's PidController with ki = 0 (q_d + (-q), elementwise gains,
+    # then position + velocity terms), without its integral state (module docstring).
+    negate = inner.AddNamedSystem("pd_negate_state", Gain(-1.0, 14))
+    error = inner.AddNamedSystem("pd_state_error", Adder(2, 14))
+    gains = inner.AddNamedSystem("pd_gains", Gain(np.concatenate(
+        [np.asarray(config.kp, float), np.asarray(config.kd, float)])))
+    split = inner.AddNamedSystem("pd_split", Demultiplexer([7, 7]))
+    pd = inner.AddNamedSystem("pd", Adder(2, 7))
+    inner.Connect(state_port.get_output_port(), error.get_input_port(0))
+    inner.Connect(negate.get_output_port(), error.get_input_port(1))
+    inner.Connect(error.get_output_port(), gains.get_input_port())
+    inner.Connect(gains.get_output_port(), split.get_input_port())
+    inner.Connect(split.get_output_port(0), pd.get_input_port(0))
+    inner.Connect(split.get_output_port(1), pd.get_input_port(1))
     feedback_limit = np.asarray(config.feedback_torque_limits, float)
     saturate_feedback = inner.AddNamedSystem("feedback_limit",
                                              Saturation(-feedback_limit, feedback_limit))
     adder = inner.AddNamedSystem("sum", Adder(2, 7))
     saturate = inner.AddNamedSystem("effort_limit", Saturation(-effort, effort))
     hold = inner.AddNamedSystem("zero_order_hold", ZeroOrderHold(config.period, 7))
-    inner.Connect(state_port.get_output_port(), pid.get_input_port_desired_state())
-    inner.Connect(pid.get_output_port_control(), saturate_feedback.get_input_port())
+    inner.Connect(pd.get_output_port(), saturate_feedback.get_input_port())
     inner.Connect(saturate_feedback.get_output_port(), adder.get_input_port(1))
     inner.Connect(adder.get_output_port(), saturate.get_input_port())
     inner.Connect(saturate.get_output_port(), hold.get_input_port())
@@ -238,11 +255,11 @@ def add_wam_controller(builder: DiagramBuilder, *, control_plant: MultibodyPlant
         inner.Connect(inverse_dynamics.get_output_port_generalized_force(),
                       adder.get_input_port(0))
         inner.ExportInput(inverse_dynamics.get_input_port_estimated_state(), "wam_state")
-        inner.ConnectInput("wam_state", pid.get_input_port_estimated_state())
+        inner.ConnectInput("wam_state", negate.get_input_port())
     else:
         zero = inner.AddNamedSystem("no_feedforward", ConstantVectorSource(np.zeros(7)))
         inner.Connect(zero.get_output_port(), adder.get_input_port(0))
-        inner.ExportInput(pid.get_input_port_estimated_state(), "wam_state")
+        inner.ExportInput(negate.get_input_port(), "wam_state")
     inner.ExportOutput(hold.get_output_port(), "torque")
     inner.ExportOutput(state_port.get_output_port(), "state_desired")
     diagram = inner.Build()

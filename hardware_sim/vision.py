@@ -21,7 +21,6 @@ Poses are 6-vectors [x, y, z, roll, pitch, yaw] [m, rad] (``drake_slide.caf``).
 
 from __future__ import annotations
 
-import copy
 import math
 from typing import NamedTuple
 
@@ -81,16 +80,35 @@ class TrackedBody(NamedTuple):
 
 
 class MocapFrame:
-    """One camera frame: its capture and arrival times and the tracked poses (immutable)."""
+    """One camera frame: its capture and arrival times and the tracked poses (immutable).
 
-    __slots__ = ("index", "t_sample", "t_arrival", "poses")
+    ``poses`` is an (n_bodies, 6) array or a list of n_bodies lists of 6 floats (the
+    sensor's, which skips numpy on its hot path); either way :attr:`poses` is a read-only
+    array and :attr:`rows` the same numbers as lists (read-only by convention).
+    """
 
-    def __init__(self, index: int, t_sample: float, t_arrival: float, poses: np.ndarray):
+    __slots__ = ("index", "t_sample", "t_arrival", "rows", "_poses")
+
+    def __init__(self, index: int, t_sample: float, t_arrival: float, poses):
         self.index = index
         self.t_sample = t_sample
         self.t_arrival = t_arrival
-        self.poses = poses  # (n_bodies, 6), read-only
-        poses.setflags(write=False)
+        if isinstance(poses, np.ndarray):
+            poses.setflags(write=False)
+            self._poses = poses
+            self.rows = poses.tolist()
+        else:
+            self._poses = None
+            self.rows = poses
+
+    @property
+    def poses(self) -> np.ndarray:
+        """The tracked poses, (n_bodies, 6), read-only [m, rad]."""
+        if self._poses is None:
+            poses = np.array(self.rows, dtype=float)
+            poses.setflags(write=False)
+            self._poses = poses
+        return self._poses
 
     def __deepcopy__(self, memo):
         return self  # immutable: the simulator's state copies can share it
@@ -230,6 +248,8 @@ class MotionCaptureSensor(LeafSystem):
             if body.is_floating_base_body() and tracked.X_BF.IsExactlyIdentity() else None
             for body, tracked in zip(self._body_refs, self.bodies)
         ]
+        self._tracks = [(body, tracked.X_BF, start) for body, tracked, start in
+                        zip(self._body_refs, self.bodies, self._free_starts)]
         n = plant.num_multibody_states()
         self.state_inputs = [self.DeclareVectorInputPort("plant_state", n)]
         for d in range(1, self.holds + 1):
@@ -267,21 +287,24 @@ class MotionCaptureSensor(LeafSystem):
         output.set_value(tuple(frames))
 
     def _frame(self, index: int, t_k: float, x: np.ndarray) -> MocapFrame:
-        """Frame ``index`` captured at ``t_k`` from the plant state ``x`` valid then."""
-        q = x[: self._nq]
-        poses = []
+        """Frame ``index`` captured at ``t_k`` from the plant state ``x`` valid then.
+
+        Plain Python floats on this path (one frame per tick; numpy calls cost more
+        than the 12 additions they would do).
+        """
+        rows = []
         context = None
-        for body, tracked, start in zip(self._body_refs, self.bodies, self._free_starts):
+        for (body, X_BF, start), noise in zip(self._tracks,
+                                              self._delays.noise(index).tolist()):
             if start is not None:
-                poses.append(_free_body_pose6(q[start:start + 7].tolist()))
-                continue
-            if context is None:
-                context = self._fk_context
-                self._plant.SetPositions(context, q)
-            poses.append(_pose6_list(self._plant.EvalBodyPoseInWorld(context, body)
-                                     @ tracked.X_BF))
-        noisy = np.array(poses) + self._delays.noise(index)
-        return MocapFrame(index, t_k, t_k + self._delays.delay(index), noisy)
+                pose = _free_body_pose6(x[start:start + 7].tolist())
+            else:
+                if context is None:
+                    context = self._fk_context
+                    self._plant.SetPositions(context, x[: self._nq])
+                pose = _pose6_list(self._plant.EvalBodyPoseInWorld(context, body) @ X_BF)
+            rows.append([p + n for p, n in zip(pose, noise)])
+        return MocapFrame(index, t_k, t_k + self._delays.delay(index), rows)
 
 
 def _free_body_pose6(q7: list) -> list:
@@ -311,30 +334,23 @@ ESTIMATE_LAYOUT = {
 _ESTIMATE_SIZE = 18
 
 
-def _copy_filter(filt: ConstantAccelerationFilter) -> ConstantAccelerationFilter:
-    """A copy of a filter that shares nothing mutable: a shallow copy with every numpy
-    array attribute copied (the filter's state is a few arrays and immutable values; a
-    ``copy.deepcopy`` does the same at several times the cost)."""
-    clone = copy.copy(filt)
-    for name, value in vars(filt).items():
-        if isinstance(value, np.ndarray):
-            setattr(clone, name, value.copy())
-    return clone
+def _arrival(frame: MocapFrame) -> float:
+    return frame.t_arrival
 
 
 class _FilterBank:
-    """Per-body filters and the time of the last tick (the estimator's abstract state).
+    """Per-body filters and the frames still in flight (the estimator's abstract state).
 
     Immutable by convention: the simulator copies abstract states at every event, so
     copies share this object, and :meth:`CafEstimator._tick` replaces it with a new bank
-    holding fresh copies of the filters instead of mutating it.
+    holding fresh copies of the filters (``ConstantAccelerationFilter.copy``) instead of
+    mutating it, and only when something changed.
     """
 
-    __slots__ = ("filters", "last_tick", "last_index", "in_flight")
+    __slots__ = ("filters", "last_index", "in_flight")
 
-    def __init__(self, filters, last_tick: float, last_index: int, in_flight: tuple):
+    def __init__(self, filters, last_index: int, in_flight: tuple):
         self.filters = tuple(filters)
-        self.last_tick = last_tick
         # Index of the newest frame taken from the sensor, and the frames still in flight.
         self.last_index = last_index
         self.in_flight = in_flight
@@ -371,7 +387,7 @@ class CafEstimator(LeafSystem):
         filters = [ConstantAccelerationFilter(n=config.n, m=config.m, max_age=config.max_age)
                    for _ in self.body_names]
         self._bank_index = self.DeclareAbstractState(
-            AbstractValue.Make(_FilterBank(filters, -math.inf, -1, ())))
+            AbstractValue.Make(_FilterBank(filters, -1, ())))
         initial = np.full(_ESTIMATE_SIZE, np.nan)
         initial[ESTIMATE_LAYOUT["stale"]] = 1.0
         initial[ESTIMATE_LAYOUT["age"]] = math.inf
@@ -395,32 +411,46 @@ class CafEstimator(LeafSystem):
             prerequisites_of_calc={self.xd_ticket()})
 
     def _tick(self, context, state) -> None:
+        # ``state`` starts as a copy of the context's state (Drake's contract for
+        # unrestricted updates), so only what changes is written.
         t = context.get_time()
         bank = context.get_abstract_state(self._bank_index).get_value()
         last_index = bank.last_index
-        captured = [f for f in self.frames_input.Eval(context) if f.index > last_index]
-        if captured:
+        in_flight = bank.in_flight
+        frames = self.frames_input.Eval(context)
+        if frames and frames[-1].index > last_index:  # frames come in index order
+            captured = tuple(f for f in frames if f.index > last_index)
             last_index = captured[-1].index
-        in_flight = bank.in_flight + tuple(captured)
-        new = sorted((f for f in in_flight if f.t_arrival <= t), key=lambda f: f.t_arrival)
+            in_flight += captured
+        new = [f for f in in_flight if f.t_arrival <= t]
         if new:
+            new.sort(key=_arrival)  # arrival order (stable, like sorted())
             in_flight = tuple(f for f in in_flight if f.t_arrival > t)
-        filters = [_copy_filter(f) for f in bank.filters] if new else list(bank.filters)
-        state.get_mutable_abstract_state(self._bank_index).set_value(
-            _FilterBank(filters, t, last_index, in_flight))
+            filters = [f.copy() for f in bank.filters]
+        else:
+            filters = bank.filters
+        if new or last_index != bank.last_index:
+            state.get_mutable_abstract_state(self._bank_index).set_value(
+                _FilterBank(filters, last_index, in_flight))
         for i, filt, group in zip(self._columns, filters, self._groups):
-            for frame in new:
-                filt.add(frame.t_arrival, frame.poses[i])
+            vector = state.get_mutable_discrete_state(group)
             if new:
+                for frame in new:
+                    filt.add_values(frame.t_arrival, frame.rows[i])
                 newest = new[-1]
-                raw = [newest.t_arrival, newest.t_sample, *newest.poses[i].tolist()]
+                raw = [newest.t_arrival, newest.t_sample, *newest.rows[i]]
             else:
-                raw = context.get_discrete_state(group).value()[10:18].tolist()
+                raw = None  # unchanged: the newest raw sample stays in the state
             count = len(filt)
             if count >= 3:
-                prediction = filt.predict(t)
-                head = [t, *prediction.pose.tolist(), float(prediction.stale), prediction.age]
+                pose, age = filt.predict_values(t)
+                head = [t, *pose, float(age > filt.max_age), age, count]
             else:
                 age = t - filt.newest_time if count else math.inf
-                head = [t, *raw[2:], 1.0, age]
-            state.get_mutable_discrete_state(group).SetFromVector(head + [count] + raw)
+                if raw is None:
+                    raw = vector.value()[10:18].tolist()
+                head = [t, *raw[2:], 1.0, age, count]
+            if raw is None:
+                vector.get_mutable_value()[:10] = head
+            else:
+                vector.SetFromVector(head + raw)

@@ -323,3 +323,34 @@ def test_prediction_beats_newest_raw_sample_under_random_delay(seed):
     raw_rms = np.sqrt(np.mean(raw_errors**2, axis=0))
     # Seeds 0-4 give ratios 0.41-0.59 per coordinate; 0.75 still demands a clear gain.
     assert np.all(caf_rms < 0.75 * raw_rms), (caf_rms / raw_rms, spikes.sum())
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fast_paths_equal_add_and_predict(seed):
+    """add_values / predict_values / copy (the station's hot path) give add / predict's
+    numbers exactly, out-of-order and duplicate samples included."""
+    rng = np.random.default_rng(seed)
+    slow, fast = ConstantAccelerationFilter(n=8, m=10), ConstantAccelerationFilter(n=8, m=10)
+    times = 500.0 + np.cumsum(rng.uniform(0.2e-3, 6e-3, 40))
+    times[[7, 20]] = times[[5, 17]]  # exact duplicates
+    rng.shuffle(times[25:32])  # out of order
+    for t in times:
+        pose = rng.uniform(-3.5, 3.5, 6)
+        assert slow.add(t, pose) == fast.add_values(float(t), pose.tolist())
+        if len(slow) >= 3:
+            prediction = slow.predict(t + 1e-3)
+            values, age = fast.predict_values(float(t) + 1e-3)
+            assert prediction.pose.tolist() == values and prediction.age == age
+        clone = fast.copy()
+        np.testing.assert_array_equal(clone.samples()[1], fast.samples()[1])
+        clone.add_values(float(t) + 1.0, [0.0] * 6)  # the copy shares no buffer
+        assert len(clone) != len(fast) or clone.newest_time != fast.newest_time
+    for a, b in zip(slow.samples(), fast.samples()):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("t, pose", [(float("nan"), [0.0] * 6), (1.0, [0.0] * 5),
+                                     (1.0, [0.0] * 5 + [math.inf]), (1.0, ["a"] * 6)])
+def test_add_values_rejects_what_add_rejects(t, pose):
+    with pytest.raises(ValueError):
+        ConstantAccelerationFilter().add_values(t, pose)
