@@ -186,3 +186,30 @@ def test_no_vision_for_max_age_is_flagged_stale_and_extrapolated():
     executor._advance(0.3)
     r = executor.measure_relative_pose()  # fresh data again
     np.testing.assert_allclose(r[:2], scenario.initial.grasp.r_f_B[:2], atol=3e-3)
+
+
+def test_estimator_state_survives_a_context_copy_and_restart():
+    """Restarting from a cloned context reproduces the estimates bit for bit (the
+    estimator writes its abstract state only when it changes; copies share it)."""
+    scenario = load_scenario(scenario_text="{filter: {estimate_hand: true}}")
+    station = build_station(scenario=scenario, loggers=False)
+    simulator = station.create_simulator()
+    simulator.AdvanceTo(0.1)
+    context = simulator.get_mutable_context()
+    saved = context.Clone()
+    saved_bank = station.estimator.GetMyContextFromRoot(saved).get_abstract_state(0).get_value()
+    saved_samples = [f.samples() for f in saved_bank.filters]
+    estimator_context = station.estimator.GetMyContextFromRoot(context)
+    ports = [station.estimator.GetOutputPort(f"{name}.estimate") for name in ("object", "hand")]
+    simulator.AdvanceTo(0.2)
+    first = [port.Eval(estimator_context).copy() for port in ports]
+    for f, (times, poses) in zip(saved_bank.filters, saved_samples):  # the copy untouched
+        np.testing.assert_array_equal(f.samples()[0], times)
+        np.testing.assert_array_equal(f.samples()[1], poses)
+    context.SetTimeStateAndParametersFrom(saved)
+    simulator.Initialize()
+    simulator.AdvanceTo(0.2)
+    second = [port.Eval(estimator_context).copy() for port in ports]
+    for a, b in zip(first, second):
+        assert a[ESTIMATE_LAYOUT["samples"]] >= 3
+        np.testing.assert_array_equal(a, b)
