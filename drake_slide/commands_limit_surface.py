@@ -22,12 +22,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from drake_slide.atomic import atomic_path
 from drake_slide.limit_surface import GraspLimitSurface, limit_surface_wrench, wrench_map
 from drake_slide.params import PinchGraspParams
 from drake_slide.pinch import (
@@ -285,22 +284,6 @@ def compute_summary(params: PinchGraspParams, *, f_g: float, n_gammas: int) -> t
     return summary, {"gammas": gammas, "by_gamma": by_gamma, "params": params, "f_g": f_g}
 
 
-def _atomic_write(path: Path, write) -> None:
-    """Call ``write(tmp_path)`` then rename the temporary file to ``path``."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)  # mkstemp creates 0600; give the file the usual mode
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _figure_b3(plt, data):
     """Fig. B.3: numeric points (both rotation senses) and the ellipsoid, normalised F'."""
     params, f_g = data["params"], data["f_g"]
@@ -437,19 +420,15 @@ def write_outputs(out_dir: Path, summary: dict, fig_data: dict) -> list[str]:
     ):
         fig = make()
         try:
-            _atomic_write(out_dir / name, lambda tmp, f=fig: f.savefig(tmp, format="png",
-                                                                        dpi=110))
+            with atomic_path(out_dir / name) as tmp:
+                fig.savefig(tmp, format="png", dpi=110)
         finally:
             plt.close(fig)
         names.append(name)
     summary["files"] = ["summary.json", *names]
     text = json.dumps(summary, indent=2, default=float)
-
-    def write_json(tmp):
-        with open(tmp, "w", encoding="utf-8") as handle:
-            handle.write(text + "\n")
-
-    _atomic_write(out_dir / "summary.json", write_json)
+    with atomic_path(out_dir / "summary.json") as tmp:
+        tmp.write_text(text + "\n", encoding="utf-8")
     return summary["files"]
 
 

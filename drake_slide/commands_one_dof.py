@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from drake_slide import one_dof
+from drake_slide.atomic import atomic_path
 
 # Relative tolerance of the self-check "errors stay within rho^k": the loop's ratios are
 # exact up to rounding (~1e-15 per iteration), and at a_f equal to the bound the ratio
@@ -168,22 +167,6 @@ def compute_summary(args) -> tuple[dict, dict]:
 # --------------------------------------------------------------------------------------
 
 
-def _atomic_write(path: Path, write) -> None:
-    """Call ``write(tmp_path)`` then rename the temporary file to ``path``."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)  # mkstemp creates 0600; give the file the usual mode
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _phase_lines(ax, plan) -> None:
     for t in (plan.T1, plan.T1 + plan.T2, plan.T1 + plan.T2 + plan.T3):
         ax.axvline(t, color="0.6", lw=0.8, ls=":")
@@ -294,19 +277,15 @@ def write_outputs(out_dir: Path, summary: dict, fig_data: dict) -> list[str]:
     ):
         fig = make()
         try:
-            _atomic_write(out_dir / name, lambda tmp, f=fig: f.savefig(tmp, format="png",
-                                                                        dpi=120))
+            with atomic_path(out_dir / name) as tmp:
+                fig.savefig(tmp, format="png", dpi=120)
         finally:
             plt.close(fig)
         names.append(name)
     summary["files"] = ["summary.json", *names]
     text = json.dumps(summary, indent=2, default=float)
-
-    def write_json(tmp):
-        with open(tmp, "w", encoding="utf-8") as handle:
-            handle.write(text + "\n")
-
-    _atomic_write(out_dir / "summary.json", write_json)
+    with atomic_path(out_dir / "summary.json") as tmp:
+        tmp.write_text(text + "\n", encoding="utf-8")
     return summary["files"]
 
 

@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_slide.atomic import atomic_path
 from hardware_sim.scenario import load_scenario, scenario_names
-from planning.spring_io import atomic_path
 
 __all__ = ["add_arguments", "run", "write_outputs"]
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planning.spring_io import atomic_path
+from drake_slide.atomic import atomic_path
 
 
 def add_arguments(parser) -> None:

@@ -18,9 +18,9 @@ import sys
 import time
 from pathlib import Path
 
+from drake_slide.atomic import atomic_path
 from drake_slide.progress import Progress
 from hardware_sim.scenario import scenario_names
-from planning.spring_io import atomic_path
 
 __all__ = ["add_arguments", "run"]
 

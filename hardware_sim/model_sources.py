@@ -60,6 +60,8 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_slide.atomic import atomic_path
+
 __all__ = [
     "DH_TABLE",
     "GRIPPER_PAD_OFFSET",
@@ -522,15 +524,15 @@ def generate_models() -> dict[str, str]:
     }
 
 
-def write_models(directory: str | Path) -> list[Path]:
-    """Write every generated model into ``directory`` (atomically, file by file)."""
+def write_models(directory: str | Path, models: dict[str, str] | None = None) -> list[Path]:
+    """Write ``models`` (file name -> text; default: every model generated here) into
+    ``directory``, atomically file by file."""
     directory = Path(directory)
     written = []
-    for name, text in generate_models().items():
+    for name, text in (generate_models() if models is None else models).items():
         path = directory / name
-        tmp = path.with_name(path.name + ".partial")
-        tmp.write_text(text)
-        tmp.replace(path)
+        with atomic_path(path) as tmp:
+            tmp.write_text(text)
         written.append(path)
     return written
 

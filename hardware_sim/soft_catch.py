@@ -39,8 +39,6 @@ from pydrake.geometry import (
     GeometrySet,
     Meshcat,
     MeshcatVisualizer,
-    MeshcatVisualizerParams,
-    Role,
     SceneGraph,
 )
 from pydrake.math import RigidTransform, RotationMatrix
@@ -70,7 +68,7 @@ from hardware_sim.soft_catch_systems import (
     SoftCatchPlanner,
     Thrower,
 )
-from hardware_sim.station import write_replay
+from hardware_sim.station import add_meshcat, write_replay
 from hardware_sim.vision import CafEstimator, MotionCaptureSensor, TrackedBody
 
 __all__ = [
@@ -312,15 +310,7 @@ def build_soft_catch_station(*, scenario: SoftCatchScenario, meshcat: Meshcat | 
                                                  builder, period)
         for key, sink in sinks.items():
             sink.set_name(f"logger:{key}")
-    visual = scenario.visualization
-    if meshcat is None and (visual.meshcat or visual.replay_html):
-        meshcat = Meshcat()
-    visualizer = None
-    if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat,
-            MeshcatVisualizerParams(publish_period=visual.publish_period,
-                                    role=Role.kIllustration))
+    meshcat, visualizer = add_meshcat(builder, scene_graph, meshcat, scenario.visualization)
 
     builder.ExportOutput(plant.get_state_output_port(wam), "wam.state_measured")
     builder.ExportOutput(ik.GetOutputPort("state_desired"), "wam.state_desired")

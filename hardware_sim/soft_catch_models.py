@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hardware_sim import model_sources
 from hardware_sim.model_sources import (
     _FOOTER,
     _box_geometry,
@@ -211,15 +212,7 @@ def generate_models() -> dict[str, str]:
 
 def write_models(directory: str | Path) -> list[Path]:
     """Write the soft-catch models into ``directory`` (atomically, file by file)."""
-    directory = Path(directory)
-    written = []
-    for name, text in generate_models().items():
-        path = directory / name
-        tmp = path.with_name(path.name + ".partial")
-        tmp.write_text(text)
-        tmp.replace(path)
-        written.append(path)
-    return written
+    return model_sources.write_models(directory, generate_models())
 
 
 def main() -> None:

@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -73,6 +72,7 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_slide.atomic import atomic_path
 from drake_slide.params import ArmLimits, PinchGraspParams
 from drake_slide.pinch import gamma_max
 from drake_slide.planar_dynamics import relative_pose_body
@@ -90,6 +90,7 @@ from hardware_sim.vision import CafEstimator, MotionCaptureSensor, TrackedBody, 
 
 __all__ = [
     "Station",
+    "add_meshcat",
     "build_bare_plant",
     "build_station",
     "check_grasp_placement",
@@ -416,14 +417,7 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
                 estimator.GetOutputPort(f"{name}.estimate"), builder, scenario.filter.period)
         for key, sink in sinks.items():
             sink.set_name(f"logger:{key}")
-    visual = scenario.visualization
-    if meshcat is None and (visual.meshcat or visual.replay_html):
-        meshcat = Meshcat()
-    visualizer = None
-    if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat,
-            MeshcatVisualizerParams(publish_period=visual.publish_period, role=Role.kIllustration))
+    meshcat, visualizer = add_meshcat(builder, scene_graph, meshcat, scenario.visualization)
 
     # Exported ports, <model>.<signal>.
     builder.ExportOutput(plant.get_state_output_port(models.wam), "wam.state_measured")
@@ -451,13 +445,25 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
     )
 
 
+def add_meshcat(builder, scene_graph, meshcat: Meshcat | None, visual):
+    """Add a MeshcatVisualizer (illustration role) when ``meshcat`` is given or ``visual``
+    (a scenario's visualization config: ``meshcat``, ``replay_html``,
+    ``publish_period``) asks for one; returns (meshcat, visualizer), both None if not."""
+    if meshcat is None and (visual.meshcat or visual.replay_html):
+        meshcat = Meshcat()
+    if meshcat is None:
+        return None, None
+    visualizer = MeshcatVisualizer.AddToBuilder(
+        builder, scene_graph, meshcat,
+        MeshcatVisualizerParams(publish_period=visual.publish_period, role=Role.kIllustration))
+    return meshcat, visualizer
+
+
 def write_replay(meshcat: Meshcat, path: str | Path) -> Path:
     """Write Meshcat's self-contained HTML replay to ``path`` atomically."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(meshcat.StaticHtml())
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(meshcat.StaticHtml())
     return path
 
 

@@ -40,8 +40,8 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    from drake_slide.atomic import atomic_path
     from planning import identify
-    from planning.spring_io import atomic_path
 
     if args.make_synthetic:
         if args.file:

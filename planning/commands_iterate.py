@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_slide.atomic import atomic_path
 from drake_slide.progress import Progress
-from planning.spring_io import atomic_path
 
 
 def add_arguments(parser) -> None:

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planning.spring_io import atomic_path
+from drake_slide.atomic import atomic_path
 
 __all__ = [
     "iteration_figure",

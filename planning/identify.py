@@ -58,12 +58,12 @@ import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
+from drake_slide.atomic import atomic_path
 from drake_slide.checks import check_positive
 from drake_slide.extruded_object import ExtrudedObject
 from drake_slide.params import SpringGraspParams
 from drake_slide.spring_simulation import simulate_planar_contacts
 from planning.fcmap import SpringRegraspConfig, initial_hand_position
-from planning.spring_io import atomic_path
 
 __all__ = [
     "COLUMNS",

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_slide.atomic import atomic_path
 from drake_slide.params import ArmLimits, PinchGraspParams, dump_params, load_params
 
 __all__ = ["DynamicRegraspPlan", "PlanValidation", "hermite", "load_plan"]
@@ -120,9 +121,8 @@ class DynamicRegraspPlan:
         arrays["solve_time"] = np.array(self.solve_time)
         if self.decision_variables is not None:
             arrays["decision_variables"] = np.asarray(self.decision_variables, float)
-        tmp = path.with_name(path.name + ".partial.npz")
-        np.savez(tmp, **arrays)
-        tmp.replace(path)
+        with atomic_path(path, suffix=".npz") as tmp:  # np.savez appends .npz otherwise
+            np.savez(tmp, **arrays)
         return path
 
 

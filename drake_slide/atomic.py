@@ -1,4 +1,8 @@
-"""Atomic output files for the ch. 5 commands: write to a temporary file, then rename."""
+"""Atomic output files: write to a temporary file next to the target, then rename.
+
+Every file the commands write (figures, summaries, plans, replays, models) goes through
+:func:`atomic_path`, so a crash or a full disk never leaves a half-written result.
+"""
 
 import contextlib
 import os
