@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_slide.atomic import atomic_path
+from drake_slide.atomic import write_figures_and_summary
 from drake_slide.limit_surface import GraspLimitSurface, limit_surface_wrench, wrench_map
 from drake_slide.params import PinchGraspParams
 from drake_slide.pinch import (
@@ -412,24 +412,12 @@ def write_outputs(out_dir: Path, summary: dict, fig_data: dict) -> list[str]:
     import matplotlib.pyplot as plt
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    names = []
-    for name, make in (
+    figures = (
         ("figB3_numeric_vs_ellipsoid.png", lambda: _figure_b3(plt, fig_data)),
         ("figB4_cor_on_y_axis.png", lambda: _figure_b4(plt, fig_data)),
         ("fig4_7_four_finger_gls.png", lambda: _figure_4_7(plt)),
-    ):
-        fig = make()
-        try:
-            with atomic_path(out_dir / name) as tmp:
-                fig.savefig(tmp, format="png", dpi=110)
-        finally:
-            plt.close(fig)
-        names.append(name)
-    summary["files"] = ["summary.json", *names]
-    text = json.dumps(summary, indent=2, default=float)
-    with atomic_path(out_dir / "summary.json") as tmp:
-        tmp.write_text(text + "\n", encoding="utf-8")
-    return summary["files"]
+    )
+    return write_figures_and_summary(out_dir, figures, summary, close=plt.close, dpi=110)
 
 
 def format_table(summary: dict, out_dir: Path) -> str:

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_slide import one_dof
-from drake_slide.atomic import atomic_path
+from drake_slide.atomic import write_figures_and_summary
 
 # Relative tolerance of the self-check "errors stay within rho^k": the loop's ratios are
 # exact up to rounding (~1e-15 per iteration), and at a_f equal to the bound the ratio
@@ -267,26 +267,14 @@ def write_outputs(out_dir: Path, summary: dict, fig_data: dict) -> list[str]:
     import matplotlib.pyplot as plt
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    names = []
     inputs = summary["inputs"]
-    for name, make in (
+    figures = (
         ("fig4_2_profiles.png", lambda: _figure_profiles(plt, fig_data)),
         ("fig4_3_friction_uncertainty.png",
          lambda: _figure_uncertainty(plt, fig_data, inputs["epsilon"])),
         ("fig4_4_error_reduction.png", lambda: _figure_errors(plt, fig_data, inputs["rho"])),
-    ):
-        fig = make()
-        try:
-            with atomic_path(out_dir / name) as tmp:
-                fig.savefig(tmp, format="png", dpi=120)
-        finally:
-            plt.close(fig)
-        names.append(name)
-    summary["files"] = ["summary.json", *names]
-    text = json.dumps(summary, indent=2, default=float)
-    with atomic_path(out_dir / "summary.json") as tmp:
-        tmp.write_text(text + "\n", encoding="utf-8")
-    return summary["files"]
+    )
+    return write_figures_and_summary(out_dir, figures, summary, close=plt.close, dpi=120)
 
 
 def format_table(summary: dict, out_dir: Path) -> str:

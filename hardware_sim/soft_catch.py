@@ -48,7 +48,7 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink, ZeroOrderHold
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from drake_slide.checks import check_positive
 from hardware_sim.controller import WamController, add_wam_controller, make_control_plant
@@ -68,7 +68,7 @@ from hardware_sim.soft_catch_systems import (
     SoftCatchPlanner,
     Thrower,
 )
-from hardware_sim.station import add_meshcat, write_replay
+from hardware_sim.station import add_meshcat, add_motion_capture, write_replay
 from hardware_sim.vision import CafEstimator, MotionCaptureSensor, TrackedBody
 
 __all__ = [
@@ -255,18 +255,7 @@ def build_soft_catch_station(*, scenario: SoftCatchScenario, meshcat: Meshcat | 
     palm_body = plant.GetBodyByName("palm_board", palm)
     tracked = [TrackedBody("ball", int(ball_body.index()), RigidTransform()),
                TrackedBody("palm", int(palm_body.index()), X_PS)]
-    sensor = builder.AddNamedSystem("motion_capture", MotionCaptureSensor(
-        plant=plant, bodies=tracked, config=scenario.vision, seed=scenario.random_seed,
-        window=scenario.filter.period,
-        sampled_plant_outputs=scenario.plant_config.use_sampled_output_ports))
-    previous = plant.get_state_output_port()
-    builder.Connect(previous, sensor.state_inputs[0])
-    for d in range(1, sensor.holds + 1):
-        hold = builder.AddNamedSystem(f"plant_state_hold_{d}", ZeroOrderHold(
-            scenario.plant_config.time_step, plant.num_multibody_states()))
-        builder.Connect(previous, hold.get_input_port())
-        builder.Connect(hold.get_output_port(), sensor.state_inputs[d])
-        previous = hold.get_output_port()
+    sensor = add_motion_capture(builder, plant, tracked, scenario)
     estimator = builder.AddNamedSystem("caf_estimator", CafEstimator(
         body_names=["ball", "palm"], config=scenario.filter, estimated=["ball"]))
     builder.Connect(sensor.frames_output, estimator.frames_input)
