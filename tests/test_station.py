@@ -11,6 +11,7 @@ from hardware_sim.hand_motion import (
     plan_from_hand_motion,
     velocity_pulse_hand_motion,
 )
+from hardware_sim.measurements import coulomb_slip
 from hardware_sim.models import exact_arm3r
 from hardware_sim.scenario import load_scenario, scenario_names
 from hardware_sim.station import build_station, run
@@ -89,24 +90,6 @@ def test_object_sticks_under_a_gentle_hand_motion():
     assert np.all(result.hand_tracking_mean_abs[:2] < 2e-4), result.hand_tracking_mean_abs
 
 
-def _coulomb_slip(t, p_hand, p_object0, a_f):
-    """1-DOF Coulomb estimate (Sec. 4.1): the object's velocity follows the hand's at most
-    at the friction-limited acceleration a_f; returns the slip of the hand relative to it.
-    Integrated like the plant's steps (velocity update, then position)."""
-    dt = np.diff(t)
-    v_hand = np.diff(p_hand, axis=0) / dt[:, None]
-    v = np.zeros(2)
-    p = p_object0.copy()
-    for k in range(len(dt)):
-        dv = v_hand[k] - v
-        norm = np.linalg.norm(dv)
-        if norm > a_f * dt[k]:
-            dv *= a_f * dt[k] / norm
-        v = v + dv
-        p = p + dt[k] * v
-    return (p_hand[-1] - p) - (p_hand[0] - p_object0)
-
-
 def test_object_slides_under_a_sharp_motion_as_the_coulomb_estimate_predicts():
     # Friction lowered to 0.1 so a within-limits motion (peak 21 m/s^2 rising, 4.7 m/s^2
     # falling) slides the object by several millimetres, one way only.
@@ -128,7 +111,7 @@ def test_object_slides_under_a_sharp_motion_as_the_coulomb_estimate_predicts():
     # Normal forces of App. B: f_N1 = L_S |S| / L on the top pad, f_N1 + m g below.
     normal = 2 * 0.05 * 7.0 / 0.17 + 0.049 * 9.81
     a_f = scenario.contact.friction * normal / 0.049
-    predicted = _coulomb_slip(t, hand, obj[0], a_f)
+    predicted = coulomb_slip(t, hand, obj[0], a_f)
     assert np.linalg.norm(predicted) > 3e-3, "the motion should slide the object mm"
     error = np.linalg.norm(slip - predicted) / np.linalg.norm(predicted)
     assert error < 0.05, (f"slip {slip * 1e3} mm vs Coulomb {predicted * 1e3} mm "
