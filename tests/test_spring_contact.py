@@ -99,16 +99,27 @@ class _SlidingState:
         force = -k @ (p_f - p_a - self.d0)
         return p_f, force, n
 
-    def cone_function(self, t, p_b_dot, anchor_velocity):
-        """|f_t|^2 - mu^2 f_N^2 (Eq. 5.17) along the motion."""
+    def cone_parts(self, t, p_b_dot, anchor_velocity):
+        """(|f_t|^2, mu^2 f_N^2) along the motion."""
         _, f, n = self.motion(t, p_b_dot, anchor_velocity)
         f_n = f @ n
         f_t = f - f_n * n
-        return f_t @ f_t - self.mu**2 * f_n**2
+        return f_t @ f_t, self.mu**2 * f_n**2
+
+    def cone_function(self, t, p_b_dot, anchor_velocity):
+        """|f_t|^2 - mu^2 f_N^2 (Eq. 5.17) along the motion."""
+        tangential, normal = self.cone_parts(t, p_b_dot, anchor_velocity)
+        return tangential - normal
 
 
 def _time_derivative(func):
-    return (func(FD_STEP) - func(-FD_STEP)) / (2 * FD_STEP)
+    """Central difference with one Richardson step: the O(h^2) truncation error cancels
+    (a plain central difference at FD_STEP is off by ~1e-4 of the scale for fast slides
+    on the curved object, e.g. seed 682), leaving O(h^4) and round-off."""
+    def central(h):
+        return (func(h) - func(-h)) / (2 * h)
+
+    return (4 * central(FD_STEP / 2) - central(FD_STEP)) / 3
 
 
 @settings(max_examples=30, deadline=None)
@@ -123,7 +134,11 @@ def test_forward_mechanics_keeps_the_force_on_the_cone(seed):
     sliding = _time_derivative(
         lambda t: state.cone_function(t, mech.fingertip_velocity_B, state.v_a))
     sticking = _time_derivative(lambda t: state.cone_function(t, np.zeros(3), state.v_a))
-    scale = max(abs(sticking), abs(mech.sliding_rate * mech.lambda_den))
+    # The two parts of the cone function change while sliding; their rates must cancel.
+    parts = [_time_derivative(
+        lambda t, i=i: state.cone_parts(t, mech.fingertip_velocity_B, state.v_a)[i])
+        for i in range(2)]
+    scale = max(abs(sticking), abs(mech.sliding_rate * mech.lambda_den), *map(abs, parts))
     assert abs(sliding) <= FD_RTOL * scale, (
         f"d/dt(|f_t|^2 - mu^2 f_N^2) = {sliding:.3g} while sliding (scale {scale:.3g})")
     # The force rate (5.19) and the world fingertip velocity (5.16) match the motion too.
