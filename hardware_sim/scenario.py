@@ -52,7 +52,9 @@ __all__ = [
     "VisualizationConfig",
     "default_scenario_file",
     "dump_scenario",
+    "load_named_scenario",
     "load_scenario",
+    "named_scenarios_in",
     "scenario_names",
 ]
 
@@ -431,8 +433,13 @@ def default_scenario_file() -> Path:
 
 def scenario_names(filename: str | Path | None = None) -> list[str]:
     """Names of the scenarios in ``filename`` (default: the built-in file)."""
-    path = Path(filename) if filename is not None else default_scenario_file()
-    return list((yaml.safe_load(path.read_text()) or {}).keys())
+    return named_scenarios_in(Path(filename) if filename is not None
+                              else default_scenario_file())
+
+
+def named_scenarios_in(path: Path) -> list[str]:
+    """Names of the scenarios (top-level keys) of the YAML file ``path``."""
+    return list((yaml.safe_load(Path(path).read_text()) or {}).keys())
 
 
 def load_scenario(*, filename: str | Path | None = None, scenario_name: str = "Default",
@@ -443,23 +450,31 @@ def load_scenario(*, filename: str | Path | None = None, scenario_name: str = "D
     raise ``ValueError`` naming the key and listing the valid fields.
     """
     path = Path(filename) if filename is not None else default_scenario_file()
+    return load_named_scenario(Scenario, path, scenario_name, scenario_text)
+
+
+def load_named_scenario(schema, path: Path, scenario_name: str, scenario_text: str):
+    """The scenario ``scenario_name`` of the YAML file ``path`` as a ``schema`` dataclass
+    (fields it leaves out keep the dataclass defaults), overridden by the YAML mapping
+    ``scenario_text``, then ``validate()``d. Unknown names and keys raise ``ValueError``
+    naming them and listing the valid ones."""
     document = yaml.safe_load(path.read_text()) or {}
     if scenario_name not in document:
         raise ValueError(
             f"scenario_name = {scenario_name!r} is not in {path}; valid names are: "
             f"{sorted(document)}"
         )
-    _check_keys(document[scenario_name] or {}, Scenario, "")
+    _check_keys(document[scenario_name] or {}, schema, "")
     override = yaml.safe_load(scenario_text) if scenario_text.strip() else {}
     if override is None:
         override = {}
     if not isinstance(override, dict):
         raise ValueError(f"scenario_text = {scenario_text!r} breaks 'a YAML mapping'")
-    _check_keys(override, Scenario, "")
-    scenario = yaml_load_typed(schema=Scenario, filename=str(path), child_name=scenario_name,
-                               defaults=Scenario())
+    _check_keys(override, schema, "")
+    scenario = yaml_load_typed(schema=schema, filename=str(path), child_name=scenario_name,
+                               defaults=schema())
     if override:
-        scenario = yaml_load_typed(schema=Scenario, data=scenario_text, defaults=scenario)
+        scenario = yaml_load_typed(schema=schema, data=scenario_text, defaults=scenario)
     scenario.validate()
     return scenario
 

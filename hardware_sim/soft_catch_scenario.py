@@ -19,8 +19,7 @@ import math
 from pathlib import Path
 
 import numpy as np
-import yaml
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_slide.checks import as_float_array, check_in_range, check_positive
@@ -30,7 +29,9 @@ from hardware_sim.scenario import (
     FilterConfig,
     VisionConfig,
     VisualizationConfig,
-    _check_keys,
+    _array,
+    load_named_scenario,
+    named_scenarios_in,
 )
 from planning.soft_catch_plan import STOP_MODES
 
@@ -48,10 +49,6 @@ __all__ = [
     "soft_catch_scenario_file",
     "soft_catch_scenario_names",
 ]
-
-
-def _array(*values: float):
-    return dataclasses.field(default_factory=lambda: np.array(values, dtype=float))
 
 
 def _check_vector(path: str, value, size: int, *, positive: bool = False) -> np.ndarray:
@@ -434,8 +431,8 @@ def soft_catch_scenario_file() -> Path:
 
 def soft_catch_scenario_names(filename: str | Path | None = None) -> list[str]:
     """Names of the scenarios in ``filename`` (default: the built-in file)."""
-    path = Path(filename) if filename is not None else soft_catch_scenario_file()
-    return list((yaml.safe_load(path.read_text()) or {}).keys())
+    return named_scenarios_in(Path(filename) if filename is not None
+                              else soft_catch_scenario_file())
 
 
 def load_soft_catch_scenario(*, filename: str | Path | None = None,
@@ -446,24 +443,7 @@ def load_soft_catch_scenario(*, filename: str | Path | None = None,
     Unknown keys raise ``ValueError`` naming the key and listing the valid fields.
     """
     path = Path(filename) if filename is not None else soft_catch_scenario_file()
-    document = yaml.safe_load(path.read_text()) or {}
-    if scenario_name not in document:
-        raise ValueError(f"scenario_name = {scenario_name!r} is not in {path}; valid names "
-                         f"are: {sorted(document)}")
-    _check_keys(document[scenario_name] or {}, SoftCatchScenario, "")
-    override = yaml.safe_load(scenario_text) if scenario_text.strip() else {}
-    if override is None:
-        override = {}
-    if not isinstance(override, dict):
-        raise ValueError(f"scenario_text = {scenario_text!r} breaks 'a YAML mapping'")
-    _check_keys(override, SoftCatchScenario, "")
-    scenario = yaml_load_typed(schema=SoftCatchScenario, filename=str(path),
-                               child_name=scenario_name, defaults=SoftCatchScenario())
-    if override:
-        scenario = yaml_load_typed(schema=SoftCatchScenario, data=scenario_text,
-                                   defaults=scenario)
-    scenario.validate()
-    return scenario
+    return load_named_scenario(SoftCatchScenario, path, scenario_name, scenario_text)
 
 
 def dump_soft_catch_scenario(scenario: SoftCatchScenario) -> str:
