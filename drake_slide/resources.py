@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["models_dir", "package_xml", "scenarios_dir"]
+__all__ = ["models_dir", "package_xml"]
 
 
 def models_dir() -> Path:
@@ -26,10 +26,3 @@ def models_dir() -> Path:
 def package_xml() -> Path:
     """Path of models/package.xml, for ``parser.package_map().AddPackageXml``."""
     return models_dir() / "package.xml"
-
-
-def scenarios_dir() -> Path:
-    """The folder of named station scenarios (YAML)."""
-    import hardware_sim
-
-    return Path(hardware_sim.__file__).resolve().parent / "scenarios"

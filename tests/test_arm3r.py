@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from drake_slide.dual import seed
-from planning.arm3r import WAM_PLANAR_OFFSETS, Arm3R
+from planning.pinch.arm3r import WAM_PLANAR_OFFSETS, Arm3R
 
 # DH table of the WAM manual (spec/hardware-facts.md), Spong convention: (a, alpha, d).
 _DH = [

@@ -6,8 +6,8 @@ import pytest
 from drake_slide.object_mechanics import in_wrench_cone_by_enumeration
 from drake_slide.params import SpringGraspParams, dump_params, load_params
 from drake_slide.spring_contact import cone_residual
-from planning import spring_regrasp
-from planning.fcmap import (
+from planning.spring import regrasp as spring_regrasp
+from planning.spring.fcmap import (
     ForceBalanceLP,
     SpringRegraspConfig,
     check_goal_feasible,
@@ -19,7 +19,7 @@ from planning.fcmap import (
     most_robust_curve,
     regrasp_statics,
 )
-from planning.spring_regrasp import plan_spring_regrasp, simulate_spring_plan
+from planning.spring.regrasp import plan_spring_regrasp, simulate_spring_plan
 
 # The plan is simulated with the model it was made with: only integration error remains
 # (RK4 at 10 ms); 1 um is 1e-5 of the travel, far below the thesis' 2 %.

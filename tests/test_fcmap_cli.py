@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 
-from drake_slide.cli import main
+from drake_slide.app.cli import main
 
 
 def test_fcmap_command_writes_summary_and_figures(tmp_path, capsys):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from drake_slide.params import SpringGraspParams, dump_params
-from planning.identify import (
+from planning.spring.identify import (
     COLUMNS,
     PARAMETER_NAMES,
     FingertipTrajectory,

@@ -2,7 +2,7 @@
 
 import json
 
-from drake_slide.cli import main
+from drake_slide.app.cli import main
 
 
 def test_make_synthetic_then_identify(tmp_path, capsys):

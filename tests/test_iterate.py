@@ -7,15 +7,15 @@ import pytest
 
 from drake_slide.params import ArmLimits, PinchGraspParams
 from drake_slide.pinch_sim import HandMotion, simulate_pinch
-from planning.arm3r import Arm3R
-from planning.iterate import (
+from planning.pinch.arm3r import Arm3R
+from planning.pinch.iterate import (
     AnalyticExecutor,
     AnalyticExecutorConfig,
     iterate_regrasp,
     pose_error,
 )
-from planning.problems import THESIS_GOAL, THESIS_INIT, trial_initial_grasps
-from planning.regrasp_program import PlannerConfig, plan_dynamic_regrasp
+from planning.pinch.problems import THESIS_GOAL, THESIS_INIT, trial_initial_grasps
+from planning.pinch.regrasp_program import PlannerConfig, plan_dynamic_regrasp
 
 ITERATIONS = 3
 # Executor seed of the convergence run: 8 s here (seed 0 is 18 s: one replan needs all

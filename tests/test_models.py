@@ -10,8 +10,8 @@ from pydrake.multibody.tree import ForceElementIndex, PrismaticSpring
 
 from drake_slide.params import PinchGraspParams
 from drake_slide.resources import models_dir
-from hardware_sim import model_sources
-from hardware_sim.models import (
+from hardware_sim.common import model_sources
+from hardware_sim.common.models import (
     EXACT_LINK_LENGTHS,
     GRIPPER_URL,
     OBJECT_URL,
@@ -22,7 +22,7 @@ from hardware_sim.models import (
     make_parser,
     planar_wam_positions,
 )
-from planning.arm3r import Arm3R
+from planning.pinch.arm3r import Arm3R
 
 # Spong DH table (a, alpha, d) of the WAM manual, written out independently of the models.
 _DH = [
@@ -71,7 +71,7 @@ def test_committed_model_files_are_the_generator_output():
     for name, text in model_sources.generate_models().items():
         committed = (models_dir() / name).read_text()
         assert committed == text, f"models/{name} differs from the generator: rerun " \
-                                  "python -m hardware_sim.model_sources"
+                                  "python -m hardware_sim.common.model_sources"
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -10,7 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drake_slide import cli, one_dof
+from drake_slide import one_dof
+from drake_slide.app import cli
 from drake_slide.one_dof import (
     AccelerationSchedule,
     check_theorem1,

@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
-from drake_slide.commands_limit_surface import agreement, cor_grid, quadrature_convergence
+from drake_slide.app.commands.limit_surface import agreement, cor_grid, quadrature_convergence
 from drake_slide.limit_surface import limit_surface_wrench
 from drake_slide.params import PinchGraspParams
 from drake_slide.pinch import (
@@ -465,7 +465,7 @@ def test_limit_surface_cli_writes_the_report(tmp_path, capsys):
     the reported numbers are the ones the functions above compute."""
     import json
 
-    from drake_slide import cli
+    from drake_slide.app import cli
 
     out = tmp_path / "ls"
     assert cli.main(["limit-surface", "--out", str(out), "--json", "--gammas", "2"]) == 0
@@ -489,7 +489,7 @@ def test_limit_surface_cli_writes_the_report(tmp_path, capsys):
 
 
 def test_limit_surface_cli_rejects_bad_arguments(tmp_path, capsys):
-    from drake_slide import cli
+    from drake_slide.app import cli
 
     assert cli.main(["limit-surface", "--out", str(tmp_path), "--f-g", "0.3"]) == 2
     assert "f_g" in capsys.readouterr().err

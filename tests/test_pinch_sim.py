@@ -17,7 +17,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_slide.benchmarks import regrasp_motion
+from drake_slide.app.bench.mechanics import regrasp_motion
 from drake_slide.one_dof import one_dof_plan, worst_case_sliding_errors
 from drake_slide.params import PinchGraspParams
 from drake_slide.pinch import PinchGrasp, gamma_max

@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from drake_slide.cli import main
-from planning.commands_iterate import trial_seed, trial_starts
-from planning.commands_plan import THESIS_PHASE_TIMES, pose_from_cli
-from planning.plan import load_plan
-from planning.problems import THESIS_INIT
+from drake_slide.app.cli import main
+from drake_slide.app.commands.iterate import trial_seed, trial_starts
+from drake_slide.app.commands.plan import THESIS_PHASE_TIMES, pose_from_cli
+from planning.pinch.plan import load_plan
+from planning.pinch.problems import THESIS_INIT
 
 PLAN_KEYS = ("success", "reason", "phase_times_s", "thesis_phase_times_s", "solve_time_s",
              "utilisation", "validated_final_error_mm_mm_deg", "residuals",

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from drake_slide.params import ArmLimits, PinchGraspParams, dump_params, load_params
-from planning.plan import DynamicRegraspPlan, load_plan
-from planning.problems import THESIS_GOAL, THESIS_INIT
-from planning.regrasp_program import plan_dynamic_regrasp
-from planning.validation import GOAL_TOLERANCE, validate_plan
+from planning.pinch.plan import DynamicRegraspPlan, load_plan
+from planning.pinch.problems import THESIS_GOAL, THESIS_INIT
+from planning.pinch.regrasp_program import plan_dynamic_regrasp
+from planning.pinch.validation import GOAL_TOLERANCE, validate_plan
 
 TRAJECTORIES = ("q_object", "q_hand", "r_f_B", "joint_q")
 # shared/DESIGN.md: t (N,), q_object, q_hand, r_f_B, joint_q (N, 3), phase_times (3,),

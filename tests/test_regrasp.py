@@ -8,19 +8,19 @@ import math
 import numpy as np
 import pytest
 
-from drake_slide.cli import main
-from hardware_sim.executor import StationExecutor
-from hardware_sim.hand_motion import (
+from drake_slide.app.cli import main
+from hardware_sim.common.models import exact_arm3r
+from hardware_sim.pinch.executor import StationExecutor
+from hardware_sim.pinch.hand_motion import (
     minimum_jerk_hand_motion,
     plan_from_hand_motion,
     velocity_pulse_hand_motion,
 )
-from hardware_sim.model_vs_physics import compare_execution
-from hardware_sim.models import exact_arm3r
-from hardware_sim.regrasp import StationPlanner
-from hardware_sim.scenario import load_scenario
-from planning.iterate import iterate_regrasp
-from planning.problems import THESIS_GOAL, THESIS_INIT
+from hardware_sim.pinch.model_vs_physics import compare_execution
+from hardware_sim.pinch.regrasp import StationPlanner
+from hardware_sim.pinch.scenario import load_scenario
+from planning.pinch.iterate import iterate_regrasp
+from planning.pinch.problems import THESIS_GOAL, THESIS_INIT
 
 # A quick approach to the plan's start (the default 0.3 rad/s takes ~10 s of sim).
 FAST = "{executor: {approach_max_velocity: 2.0, approach_max_acceleration: 6.0}}"

@@ -9,14 +9,14 @@ import math
 import numpy as np
 import pytest
 
+from drake_slide.app.commands.plan import plan_summary
 from drake_slide.dual import seed
 from drake_slide.params import ArmLimits, PinchGraspParams
 from drake_slide.pinch import gamma_max
 from drake_slide.pinch_sim import HandMotion, simulate_pinch
-from planning.arm3r import Arm3R
-from planning.commands_plan import plan_summary
-from planning.problems import THESIS_GOAL, THESIS_INIT
-from planning.regrasp_program import (
+from planning.pinch.arm3r import Arm3R
+from planning.pinch.problems import THESIS_GOAL, THESIS_INIT
+from planning.pinch.regrasp_program import (
     CONSTRAINT_NAMES,
     PlannerConfig,
     RegraspProblem,
@@ -25,7 +25,7 @@ from planning.regrasp_program import (
     residuals,
     warn_if_radians,
 )
-from planning.validation import GOAL_TOLERANCE
+from planning.pinch.validation import GOAL_TOLERANCE
 
 # Boundary conditions hold by construction (cubics with the given end values, Chebyshev
 # node 0 at tau = 0); what is left is rounding in the world <-> body rotations.

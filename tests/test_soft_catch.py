@@ -10,15 +10,15 @@ import math
 import numpy as np
 import pytest
 
-from drake_slide import cli
-from hardware_sim.soft_catch import build_soft_catch_station, catch_figure, run_soft_catch
-from hardware_sim.soft_catch_kinematics import EndPointTarget
-from hardware_sim.soft_catch_scenario import (
+from drake_slide.app import cli
+from hardware_sim.soft_catch.kinematics import EndPointTarget
+from hardware_sim.soft_catch.scenario import (
     dump_soft_catch_scenario,
     load_soft_catch_scenario,
     soft_catch_scenario_names,
 )
-from hardware_sim.soft_catch_systems import Phase
+from hardware_sim.soft_catch.station import build_soft_catch_station, catch_figure, run_soft_catch
+from hardware_sim.soft_catch.systems import Phase
 
 # "Soft": the relative speed of ball and palm at the first contact is below this fraction
 # of the ball's speed (measured 1.7 % for the default seed, 2-10 % over seeds 0-7; a ball

@@ -10,15 +10,15 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_slide.resources import models_dir
-from hardware_sim import soft_catch_models as models
-from hardware_sim.models import make_parser
-from hardware_sim.soft_catch_scenario import SoftCatchScenario
+from hardware_sim.common.models import make_parser
+from hardware_sim.soft_catch.scenario import SoftCatchScenario
+from hardware_sim.soft_catch import models
 
 
 def test_committed_model_files_are_the_generator_output():
     for name, text in models.generate_models().items():
         assert (models_dir() / name).read_text() == text, \
-            f"models/{name} differs: rerun python -m hardware_sim.soft_catch_models"
+            f"models/{name} differs: rerun python -m hardware_sim.soft_catch.models"
 
 
 @pytest.mark.parametrize("url, mass", [(models.PALM_URL, models.BOARD_MASS + 0.08),

@@ -7,9 +7,9 @@ import pytest
 from scipy.optimize import brentq
 
 from drake_slide.caf import ConstantAccelerationFilter
-from hardware_sim.scenario import VisionConfig
-from hardware_sim.vision import DelayModel, expected_delay_moments
-from planning.soft_catch_plan import (
+from hardware_sim.common.vision import DelayModel, expected_delay_moments
+from hardware_sim.pinch.scenario import VisionConfig
+from planning.catch.plan import (
     BallFlight,
     CatchInfeasible,
     FreeFlightDetector,

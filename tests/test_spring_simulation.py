@@ -7,7 +7,7 @@ from drake_slide.extruded_object import ExtrudedObject
 from drake_slide.params import SpringGraspParams
 from drake_slide.spring_contact import cone_residual
 from drake_slide.spring_simulation import simulate_planar_contacts
-from planning.fcmap import SpringRegraspConfig, initial_hand_position
+from planning.spring.fcmap import SpringRegraspConfig, initial_hand_position
 
 # RK4 at 10 ms on contacts moving ~2 cm/s: the force leaves the cone by ~1e-10 of |f|.
 CONE_RTOL = 1e-7

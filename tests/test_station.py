@@ -5,16 +5,16 @@ import math
 import numpy as np
 import pytest
 
-from hardware_sim.executor import StationExecutor
-from hardware_sim.hand_motion import (
+from hardware_sim.common.models import exact_arm3r
+from hardware_sim.pinch.executor import StationExecutor
+from hardware_sim.pinch.hand_motion import (
     minimum_jerk_hand_motion,
     plan_from_hand_motion,
     velocity_pulse_hand_motion,
 )
-from hardware_sim.measurements import coulomb_slip
-from hardware_sim.models import exact_arm3r
-from hardware_sim.scenario import load_scenario, scenario_names
-from hardware_sim.station import build_station, run
+from hardware_sim.pinch.measurements import coulomb_slip
+from hardware_sim.pinch.scenario import load_scenario, scenario_names
+from hardware_sim.pinch.station import build_station, run
 
 
 @pytest.mark.parametrize("name", scenario_names())

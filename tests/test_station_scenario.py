@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hardware_sim.scenario import (
+from hardware_sim.pinch.scenario import (
     Scenario,
     default_scenario_file,
     dump_scenario,

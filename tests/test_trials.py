@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from drake_slide.cli import main
-from hardware_sim.trials import run_trial, run_trials, trial_seed, trials_summary
-from planning.problems import trial_initial_grasps
+from drake_slide.app.cli import main
+from hardware_sim.pinch.trials import run_trial, run_trials, trial_seed, trials_summary
+from planning.pinch.problems import trial_initial_grasps
 
 FAST = "{executor: {approach_max_velocity: 2.0, approach_max_acceleration: 6.0}}"
 SEED = 3

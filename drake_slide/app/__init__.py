@@ -1,0 +1,1 @@
+"""drake_slide.app."""

@@ -1,0 +1,184 @@
+"""Benchmark registry and runner behind ``drake-slide bench``.
+
+A benchmark is a function registered with :func:`register`. It builds its inputs,
+times the project's implementation *and* a baseline in the same run (alternating, so
+machine noise hits both), and returns a :class:`BenchResult`. Timings are reported as
+medians with the 25th-75th percentile spread; targets are checked against medians.
+Benchmarks are never run as timed tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import fnmatch
+import importlib
+import json
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+__all__ = ["BenchResult", "compare", "register", "run_benchmarks", "time_calls"]
+
+# Modules whose import registers benchmarks (imports point upward only from here, as the
+# CLI does; the mechanics modules never import this list).
+BENCHMARK_MODULES = (
+    "drake_slide.app.bench.mechanics",  # limit surfaces, pinch model, analytic pinch simulator
+    "drake_slide.app.bench.caf",  # constant acceleration filter
+    "drake_slide.app.bench.planner",  # 15-variable dynamic regrasp program
+    "drake_slide.app.bench.spring",  # FCmap and parameter identification (ch. 5)
+    "drake_slide.app.bench.station",  # station real-time factor, main job wall time
+)
+
+
+@dataclasses.dataclass
+class BenchResult:
+    """One benchmark's numbers: target and baseline medians, spread, ratio, pass/fail."""
+
+    name: str
+    description: str
+    unit: str
+    median: float
+    p25: float
+    p75: float
+    baseline_name: str
+    baseline_median: float
+    baseline_p25: float
+    baseline_p75: float
+    limit: float | None
+    repeats: int
+    extra: dict = dataclasses.field(default_factory=dict)
+
+    @property
+    def ratio(self) -> float:
+        """Baseline median over target median (> 1 means we are faster)."""
+        return self.baseline_median / self.median if self.median > 0 else float("inf")
+
+    @property
+    def passed(self) -> bool | None:
+        return None if self.limit is None else bool(self.median <= self.limit)
+
+    def to_dict(self) -> dict:
+        out = dataclasses.asdict(self)
+        out["ratio"] = self.ratio
+        out["passed"] = self.passed
+        return out
+
+
+_REGISTRY: dict[str, tuple[str, Callable[[bool], BenchResult]]] = {}
+
+
+def register(name: str, description: str):
+    """Register ``func(quick: bool) -> BenchResult`` under ``name``."""
+
+    def decorator(func):
+        if name in _REGISTRY:
+            raise ValueError(f"benchmark '{name}' is registered twice")
+        _REGISTRY[name] = (description, func)
+        return func
+
+    return decorator
+
+
+def time_calls(func: Callable[[], object], calls: int = 1) -> float:
+    """Wall time in seconds of ``calls`` consecutive calls of ``func``, per call."""
+    start = time.perf_counter()
+    for _ in range(calls):
+        func()
+    return (time.perf_counter() - start) / calls
+
+
+def compare(
+    *,
+    name: str,
+    description: str,
+    run: Callable[[], object],
+    baseline: Callable[[], object],
+    baseline_name: str,
+    unit: str = "s",
+    scale: float = 1.0,
+    calls_per_repeat: int = 1,
+    repeats: int = 7,
+    limit: float | None = None,
+    warmup: bool = True,
+    extra: dict | None = None,
+) -> BenchResult:
+    """Time ``run`` and ``baseline`` alternately; report medians in ``unit`` (= s * scale)."""
+    if warmup:
+        run()
+        baseline()
+    ours, theirs = [], []
+    for _ in range(repeats):
+        ours.append(time_calls(run, calls_per_repeat) * scale)
+        theirs.append(time_calls(baseline, calls_per_repeat) * scale)
+    ours_arr, theirs_arr = np.array(ours), np.array(theirs)
+    return BenchResult(
+        name=name,
+        description=description,
+        unit=unit,
+        median=float(np.median(ours_arr)),
+        p25=float(np.percentile(ours_arr, 25)),
+        p75=float(np.percentile(ours_arr, 75)),
+        baseline_name=baseline_name,
+        baseline_median=float(np.median(theirs_arr)),
+        baseline_p25=float(np.percentile(theirs_arr, 25)),
+        baseline_p75=float(np.percentile(theirs_arr, 75)),
+        limit=limit,
+        repeats=repeats,
+        extra=dict(extra or {}),
+    )
+
+
+def _load_registry() -> dict:
+    for module in BENCHMARK_MODULES:
+        importlib.import_module(module)
+    return _REGISTRY
+
+
+def available_benchmarks() -> list[str]:
+    return sorted(_load_registry())
+
+
+def run_benchmarks(pattern: str = "*", *, quick: bool = False, progress=None) -> list[BenchResult]:
+    """Run every registered benchmark whose name matches the glob ``pattern``."""
+    registry = _load_registry()
+    names = [n for n in sorted(registry) if fnmatch.fnmatch(n, pattern)]
+    if not names:
+        raise ValueError(
+            f"pattern = {pattern!r} matches no benchmark; valid names are: {sorted(registry)}"
+        )
+    results = []
+    for name in names:
+        if progress is not None:
+            progress(f"running {name} ...")
+        description, func = registry[name]
+        result = func(quick)
+        results.append(result)
+    return results
+
+
+def format_table(results: list[BenchResult]) -> str:
+    """A plain-text table: median [p25, p75] beside the same-run baseline, ratio, target."""
+    lines = []
+    header = (
+        f"{'benchmark':<30} {'median':>12} {'[p25, p75]':>22} {'baseline median':>16} "
+        f"{'ratio':>8} {'target':>12} {'ok':>4}"
+    )
+    lines.append(header)
+    lines.append("-" * len(header))
+    for r in results:
+        spread = f"[{r.p25:.3g}, {r.p75:.3g}]"
+        target = "-" if r.limit is None else f"<= {r.limit:g} {r.unit}"
+        ok = "-" if r.passed is None else ("yes" if r.passed else "NO")
+        lines.append(
+            f"{r.name:<30} {r.median:>9.3g} {r.unit:<2} {spread:>22} "
+            f"{r.baseline_median:>13.3g} {r.unit:<2} {r.ratio:>8.2f} {target:>12} {ok:>4}"
+        )
+        lines.append(f"    {r.description}; baseline: {r.baseline_name}")
+        for key, value in r.extra.items():
+            lines.append(f"    {key}: {value}")
+    return "\n".join(lines)
+
+
+def results_json(results: list[BenchResult]) -> str:
+    return json.dumps([r.to_dict() for r in results], indent=2, default=float)

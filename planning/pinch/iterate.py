@@ -1,0 +1,302 @@
+"""Iterative planning and execution (Secs. 4.7.2-4.7.3), and the analytic executor.
+
+Each iteration measures r_f^B from an executor, replans to the same goal and executes
+("essentially discrete-time one-step deadbeat feedback control", Sec. 4.7.2). The loop
+only talks to the :class:`~planning.pinch.executor.RegraspExecutor` interface; the first
+implementation, :class:`AnalyticExecutor`, runs plans on the analytic pinch simulator
+with a "true" friction different from the planner's, hand-tracking error and
+measurement noise, all seeded. The physics station (``hardware_sim.pinch.executor``) is the
+second.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from drake_slide.checks import as_float_array, check_positive
+from drake_slide.params import PinchGraspParams
+from drake_slide.pinch_sim import HandMotion, simulate_pinch
+from planning.pinch.executor import ExecutionResult, RegraspExecutor
+from planning.pinch.plan import DynamicRegraspPlan
+
+__all__ = [
+    "AnalyticExecutor",
+    "IterationRecord",
+    "IterationReport",
+    "iterate_regrasp",
+    "pose_error",
+]
+
+
+def pose_error(r, r_goal) -> np.ndarray:
+    """r - r_goal with the angle wrapped to (-pi, pi] [m, m, rad]."""
+    e = np.asarray(r, float) - np.asarray(r_goal, float)
+    e[2] = math.remainder(e[2], 2 * math.pi)
+    return e
+
+
+@dataclasses.dataclass
+class IterationRecord:
+    """One plan-and-execute iteration."""
+
+    index: int
+    # Measured (and, when known, true) r_f^B before planning [m, m, rad].
+    r_start_measured: np.ndarray
+    r_start_true: np.ndarray | None
+    plan_success: bool
+    plan_reason: str
+    planning_time: float
+    phase_times: np.ndarray
+    execution: ExecutionResult | None
+    # Measured / true r_f^B after execution and their errors to the goal.
+    r_end_measured: np.ndarray | None
+    r_end_true: np.ndarray | None
+    plan: DynamicRegraspPlan | None = None
+
+    def error_before(self, r_goal) -> np.ndarray:
+        ref = self.r_start_true if self.r_start_true is not None else self.r_start_measured
+        return pose_error(ref, r_goal)
+
+    def error_after(self, r_goal) -> np.ndarray | None:
+        ref = self.r_end_true if self.r_end_true is not None else self.r_end_measured
+        return None if ref is None else pose_error(ref, r_goal)
+
+
+@dataclasses.dataclass
+class IterationReport:
+    """All iterations of one trial."""
+
+    r_goal: np.ndarray
+    records: list
+    stopped_because: str
+
+    @property
+    def final_error(self) -> np.ndarray | None:
+        for record in reversed(self.records):
+            err = record.error_after(self.r_goal)
+            if err is not None:
+                return err
+        return self.records[0].error_before(self.r_goal) if self.records else None
+
+    def summary(self) -> dict:
+        """JSON-ready per-iteration numbers (mm and degrees, labelled)."""
+        rows = []
+        for rec in self.records:
+            before = rec.error_before(self.r_goal)
+            after = rec.error_after(self.r_goal)
+            rows.append({
+                "iteration": rec.index,
+                "plan_success": rec.plan_success,
+                "plan_reason": rec.plan_reason,
+                "planning_time_s": rec.planning_time,
+                "phase_times_s": [float(v) for v in rec.phase_times],
+                "error_before_mm_mm_deg": _mm_deg(before),
+                "error_after_mm_mm_deg": None if after is None else _mm_deg(after),
+                "execution_success": None if rec.execution is None else rec.execution.success,
+                "execution_reason": None if rec.execution is None else rec.execution.reason,
+                "sim_time_s": None if rec.execution is None else rec.execution.sim_time,
+                "wall_time_s": None if rec.execution is None else rec.execution.wall_time,
+            })
+        final = self.final_error
+        return {
+            "r_goal_m_m_deg": _m_deg(self.r_goal),
+            "stopped_because": self.stopped_because,
+            "final_error_mm_mm_deg": None if final is None else _mm_deg(final),
+            "iterations": rows,
+        }
+
+
+def _mm_deg(e) -> list:
+    return [float(e[0] * 1e3), float(e[1] * 1e3), float(math.degrees(e[2]))]
+
+
+def _m_deg(r) -> list:
+    return [float(r[0]), float(r[1]), float(math.degrees(r[2]))]
+
+
+def iterate_regrasp(
+    executor: RegraspExecutor,
+    r_goal,
+    *,
+    iterations: int = 3,
+    planner=None,
+    planner_kwargs: dict | None = None,
+    stop_tolerance: tuple = (2e-4, math.radians(0.05)),
+    progress=None,
+) -> IterationReport:
+    """Measure, replan to ``r_goal`` and execute, ``iterations`` times (Sec. 4.7.2).
+
+    ``planner(r_init, r_goal, **planner_kwargs)`` defaults to
+    :func:`planning.pinch.regrasp_program.plan_dynamic_regrasp`. The loop stops early when
+    the measured grasp is within ``stop_tolerance`` of the goal (nothing left to plan),
+    when planning fails (the record says why) or when an execution fails.
+    """
+    if not isinstance(executor, RegraspExecutor):
+        raise ValueError(f"executor = {executor!r} does not implement RegraspExecutor")
+    if iterations < 1:
+        raise ValueError(f"iterations = {iterations} breaks 'iterations >= 1'")
+    r_goal = as_float_array("r_goal", r_goal, (3,))
+    if planner is None:
+        from planning.pinch.regrasp_program import plan_dynamic_regrasp as planner
+    planner_kwargs = dict(planner_kwargs or {})
+    records = []
+    stopped = f"completed {iterations} iterations"
+    for k in range(iterations):
+        r_meas = np.asarray(executor.measure_relative_pose(), float)
+        r_true = getattr(executor, "true_relative_pose", lambda: None)()
+        err = pose_error(r_meas, r_goal)
+        if math.hypot(err[0], err[1]) < stop_tolerance[0] and abs(err[2]) < stop_tolerance[1]:
+            stopped = f"measured grasp within tolerance of the goal before iteration {k}"
+            break
+        start = time.perf_counter()
+        try:
+            plan = planner(r_meas, r_goal, **planner_kwargs)
+        except ValueError as error:  # e.g. a measured grasp beyond gamma_max
+            plan = None
+            reason = str(error)
+        planning_time = time.perf_counter() - start
+        if plan is None or not plan.success:
+            reason = reason if plan is None else plan.reason
+            records.append(IterationRecord(k, r_meas, r_true, False, reason, planning_time,
+                                           np.zeros(3), None, None, None))
+            stopped = f"planning failed at iteration {k}"
+            break
+        result = executor.execute(plan)
+        r_end_true = result.final_r_f_B_true
+        records.append(IterationRecord(
+            k, r_meas, r_true, True, plan.reason, planning_time, plan.phase_times, result,
+            result.final_r_f_B_measured, r_end_true, plan,
+        ))
+        if progress is not None:
+            progress(k, records[-1])
+        if not result.success:
+            stopped = f"execution failed at iteration {k}: {result.reason}"
+            break
+    return IterationReport(r_goal=r_goal, records=records, stopped_because=stopped)
+
+
+@dataclasses.dataclass
+class AnalyticExecutorConfig:
+    """Error sources of the analytic executor (all seeded)."""
+
+    # The "true" friction coefficient of the simulated world (planner uses params.mu).
+    true_mu: float = 0.17
+    # Standard deviation of the hand-tracking error per axis [m, m, rad]: a smooth
+    # random deviation (sum of sinusoids of 1-6 Hz) added to the planned hand motion,
+    # faded in and out over fade_time so the grasp starts and ends at rest.
+    tracking_error_std: tuple = (5e-4, 5e-4, math.radians(0.15))
+    fade_time: float = 0.05
+    # Standard deviation of the measurement noise of r_f^B per axis [m, m, rad].
+    measurement_noise_std: tuple = (5e-4, 5e-4, math.radians(0.2))
+    seed: int = 0
+    # Friction held along the consistent slip direction after each slip onset until the
+    # relative speed reaches this [m/s] (``simulate_pinch(onset_hold_speed=...)``). The
+    # tracking error makes the grasp re-slip smoothly mid-motion, where exact Coulomb
+    # friction needs ~1e-8 s steps (measured: 60-80 s for one thesis-example execution);
+    # with 1e-4 m/s it takes ~4 s and the final pose moves by ~3 um / 0.004 deg.
+    onset_hold_speed: float = 1e-4
+
+    def __post_init__(self):
+        check_positive("true_mu", self.true_mu)
+        for name in ("tracking_error_std", "measurement_noise_std"):
+            values = as_float_array(name, getattr(self, name), (3,))
+            if np.any(values < 0):
+                raise ValueError(f"{name} = {values} breaks 'all entries >= 0'")
+
+
+class AnalyticExecutor:
+    """Runs plans on the analytic pinch simulator with seeded model and sensing errors."""
+
+    name = "analytic"
+
+    def __init__(self, r_init, *, params: PinchGraspParams | None = None,
+                 config: AnalyticExecutorConfig | None = None):
+        self.params = PinchGraspParams() if params is None else params
+        self.config = AnalyticExecutorConfig() if config is None else config
+        self._r_true = as_float_array("r_init", r_init, (3,)).copy()
+        self._rng = np.random.default_rng(self.config.seed)
+
+    def true_relative_pose(self) -> np.ndarray:
+        return self._r_true.copy()
+
+    def _noise(self) -> np.ndarray:
+        return self._rng.normal(0.0, 1.0, 3) * np.asarray(self.config.measurement_noise_std)
+
+    def measure_relative_pose(self) -> np.ndarray:
+        return self._r_true + self._noise()
+
+    def _tracking_error(self, duration: float):
+        """A smooth seeded deviation e(t) (and its derivatives) faded at both ends."""
+        std = np.asarray(self.config.tracking_error_std, float)
+        freqs = self._rng.uniform(1.0, 6.0, (3, 5))
+        phases = self._rng.uniform(0.0, 2 * math.pi, (3, 5))
+        amps = self._rng.normal(0.0, 1.0, (3, 5)) * std[:, None] * math.sqrt(2.0 / 5.0)
+        fade = max(min(self.config.fade_time, 0.25 * duration), 1e-6)
+
+        def window(t):
+            # C2 smootherstep up over [0, fade] and down over [duration - fade, duration].
+            def up(x):
+                x = np.clip(x, 0.0, 1.0)
+                return x**3 * (10 - 15 * x + 6 * x * x)
+
+            return up(t / fade) * up((duration - t) / fade)
+
+        def evaluate(t):
+            t = np.asarray(t, float)
+            w = 2 * math.pi * freqs
+            arg = w[None] * t[:, None, None] + phases[None]
+            e = np.sum(amps[None] * np.sin(arg), axis=2)
+            ed = np.sum(amps[None] * w[None] * np.cos(arg), axis=2)
+            edd = -np.sum(amps[None] * w[None] ** 2 * np.sin(arg), axis=2)
+            # Finite-difference the window (smooth, cheap) for its derivatives.
+            h = 1e-5
+            s, sp, sm = window(t), window(t + h), window(t - h)
+            sd, sdd = (sp - sm) / (2 * h), (sp - 2 * s + sm) / (h * h)
+            return (e * s[:, None], ed * s[:, None] + e * sd[:, None],
+                    edd * s[:, None] + 2 * ed * sd[:, None] + e * sdd[:, None])
+
+        return evaluate
+
+    def execute(self, plan: DynamicRegraspPlan) -> ExecutionResult:
+        plan.require_success()
+        start = time.perf_counter()
+        t1, t2, _ = plan.phase_times
+        planned = HandMotion.from_trajectory(plan.q_hand, breaks=(t1, t1 + t2))
+        error = self._tracking_error(plan.total_time)
+
+        def actual(t):
+            q, qd, qdd = planned.evaluate_inside(t)
+            e, ed, edd = error(t)
+            return q + e, qd + ed, qdd + edd
+
+        hand = HandMotion(actual, planned.start, planned.end, planned.breaks)
+        sim = simulate_pinch(hand, self._r_true, self.params, mu=self.config.true_mu,
+                             settle_time=0.5, onset_hold_speed=self.config.onset_hold_speed)
+        noise = self._rng.normal(0.0, 1.0, sim.r_f_B.shape) * np.asarray(
+            self.config.measurement_noise_std)
+        measured = sim.r_f_B + noise
+        q_planned, _, _ = planned(sim.t)
+        dev = sim.q_hand - q_planned
+        dev[:, 2] = np.remainder(dev[:, 2] + math.pi, 2 * math.pi) - math.pi
+        if sim.success:
+            self._r_true = sim.final_r_f_B.copy()
+        final_measured = self.measure_relative_pose() if sim.success else measured[-1]
+        return ExecutionResult(
+            success=sim.success,
+            reason=sim.reason,
+            t=sim.t,
+            r_f_B_measured=measured,
+            final_r_f_B_measured=final_measured,
+            r_f_B_true=sim.r_f_B,
+            final_r_f_B_true=sim.final_r_f_B.copy(),
+            hand_tracking_mean_abs=np.mean(np.abs(dev), axis=0),
+            hand_tracking_std=np.std(dev, axis=0),
+            sim_time=float(sim.t[-1] - sim.t[0]),
+            wall_time=time.perf_counter() - start,
+            failure_time=sim.failure_time,
+            extra={"events": sim.events, "q_hand_actual": sim.q_hand, "q_object": sim.q_object},
+        )

@@ -1,0 +1,1016 @@
+"""The 15-variable dynamic regrasp planner as a Drake MathematicalProgram (Secs. 4.5, 4.7).
+
+Design variables (Sec. 4.5.2), in this order:
+``z = [T1, T2, T3, q_o(0), q_o(T1), qdot_o(T1), q_o(T_total)]`` (3 + 4 x 3 = 15).
+
+The motion has three phases:
+
+1. **Sticking**, t in [0, T1]: q_o(t) is the cubic with q_o(0), zero velocity, q_o(T1)
+   and qdot_o(T1) at its ends; the finger moves rigidly with the object at r_init.
+2. **Sliding**, t in [T1, T1 + T2]: r_f^B(t) is the cubic from r_init to r_goal with zero
+   relative velocity at both ends, r^B = r_init + (r_goal - r_init) sigma(tau),
+   sigma = 3 tau^2 - 2 tau^3. The hand motion follows from integrating the inverse
+   dynamics (Sec. 4.4.2) from the hand state at T1. Because Gamma is 0-homogeneous and
+   the relative velocity keeps the body-frame direction r_goal - r_init, the frictional
+   wrench *in body axes* is a known function of tau alone; the object's angle and
+   position then follow by quadrature (Chebyshev spectral integration), which makes the
+   integration exact to ~1e-12 and cheap to differentiate.
+3. **Sticking**, t in [T1 + T2, T_total]: q_o(t) is the cubic from the state at the end of
+   sliding to q_o(T_total) at rest; the finger is at r_goal.
+
+Constraints, all named (``description=``) so a failed solve reports which ones failed
+and by how much: the required frictional wrench (Eq. 4.13) inside the grasp limit
+surface of the pinch with a margin in both sticking phases (``stick_phase1``,
+``stick_phase3``; gauge <= 1 - margin); and along the whole motion the 3R arm's
+``workspace`` (reach, away from the stretched singularity), ``joint_position``,
+``joint_velocity`` and ``joint_acceleration`` limits (Table 4.1, scaled by a margin).
+The boundary conditions r_f^B(T1) = r_init, r_f^B(T1 + T2) = r_goal and rest at both
+ends hold by construction.
+
+The thesis solved this "root-finding problem" with fmincon from a heuristic guess. We
+solve it with SNOPT (default) or IPOPT from the same kind of heuristic guesses
+(documented in :func:`initial_guess`), in two stages. The first picks, among the many
+feasible plans, the gentlest: it minimises the utilisation s (the largest fraction of
+the Table 4.1 rate limits the motion uses) + ``time_weight`` x total time. The robust
+second solve starts from it and maximises the slip-onset margin m (the planned slide
+still starts when the true friction is (1 + m) times the planned one) with s allowed up
+to ``limit_scale``.
+Derivatives are exact (forward-mode dual numbers, vectorised over all samples).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+import warnings
+
+import numpy as np
+from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
+
+from drake_slide.checks import as_float_array, check_in_range
+from drake_slide.dual import Dual, const_matmul, seed, stack
+from drake_slide.limit_surface import GraspLimitSurface
+from drake_slide.params import ArmLimits, PinchGraspParams
+from drake_slide.pinch import PinchGrasp
+from drake_slide.planar_dynamics import relative_to_world
+from planning.pinch.arm3r import Arm3R
+from planning.pinch.plan import DynamicRegraspPlan, hermite
+
+__all__ = [
+    "PlannerConfig",
+    "RegraspProblem",
+    "chebyshev_integration_matrix",
+    "plan_dynamic_regrasp",
+]
+
+SOLVERS = ("snopt", "ipopt", "slsqp")
+CONSTRAINT_NAMES = (
+    "stick_phase1",
+    "stick_phase3",
+    "slip_onset",
+    "workspace",
+    "joint_position",
+    "joint_velocity",
+    "joint_acceleration",
+)
+
+
+@dataclasses.dataclass
+class PlannerConfig:
+    """Settings of the dynamic regrasp program (all SI)."""
+
+    # "snopt" (default), "ipopt", or "slsqp" (scipy, the fmincon-like baseline).
+    solver: str = "snopt"
+    # Sample points per sticking phase and Chebyshev nodes of the sliding phase.
+    n_stick_samples: int = 8
+    n_slide_nodes: int = 12
+    # Required wrench must satisfy gauge <= 1 - stick_margin in the sticking phases.
+    stick_margin: float = 0.15
+    # Over the first quarter of the slide the wrench that sticking would need must
+    # satisfy gauge >= 1 + slip_margin: the slide still starts if the real friction is
+    # up to that fraction higher than planned (the role of a_f > a_o in Theorem 1).
+    slip_margin: float = 0.1
+    # After a plan within the limits is found, a second solve spends the remaining arm
+    # budget (s <= limit_scale) on robustness: it maximises the slip margin up to this.
+    max_slip_margin: float = 0.5
+    # Major-iteration budget of that robust solve (its result is kept only if feasible
+    # and better, so it need not converge tightly).
+    robust_max_iterations: int = 60
+    # Fraction of the Table 4.1 velocity/acceleration limits used by the planner.
+    limit_scale: float = 0.9
+    # Joint position margin kept from the mechanical stops (room for tracking error) [rad].
+    position_margin: float = 0.05
+    # Bounds on each phase duration [s].
+    min_phase_time: float = 0.03
+    max_phase_time: float = 4.0
+    # Heuristic initial guess (see RegraspProblem.initial_guess): spin rates [rad/s],
+    # sliding durations [s], the point the object circles [m], the angular acceleration
+    # scale of the spin-up [rad/s^2] and the fraction of the friction capacity used.
+    guess_spin_rates: tuple = (8.0, 11.0)
+    guess_slide_times: tuple = (0.2, 0.3)
+    guess_spin_centre: tuple = (0.7, 0.0)
+    guess_spin_acceleration: float = 60.0
+    guess_stick_fraction: float = 0.7
+    # Solve from up to this many best-scored guesses until one is within the limits.
+    max_starts: int = 3
+    # Relative poses closer than this are "already there" [m, rad].
+    min_regrasp: tuple = (2e-4, math.radians(0.05))
+    # Major iterations per start, and SNOPT's optimality tolerance (a feasible plan
+    # within the limits is what matters, not the exact minimum of s).
+    max_iterations: int = 300
+    optimality_tolerance: float = 1e-4
+    # Fraction of the Table 4.1 velocity/acceleration limits a plan may use is
+    # ``limit_scale`` (above); constraint tolerance used to declare success (in constraint units).
+    feasibility_tolerance: float = 1e-6
+    # Cost = s (fraction of the rate limits used) + time_weight * (T1 + T2 + T3) [1/s].
+    time_weight: float = 0.05
+    # The utilisation is not pushed below this (no gain from idling the arm further).
+    utilisation_floor: float = 0.0
+    # Weight of a small quadratic pull toward the start point (scaled variables); it
+    # gives curvature to directions the linear cost leaves flat.
+    regularisation: float = 0.0
+    # SNOPT "Scale option" (0: none; 1, 2 measured no faster here).
+    snopt_scale_option: int = 0
+
+    def __post_init__(self):
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver = {self.solver!r} is not one of {list(SOLVERS)}")
+        if self.n_stick_samples < 4 or self.n_slide_nodes < 8:
+            raise ValueError(
+                f"n_stick_samples = {self.n_stick_samples}, n_slide_nodes = "
+                f"{self.n_slide_nodes} break '>= 4' / '>= 8'"
+            )
+        check_in_range("stick_margin", self.stick_margin, 0.0, 0.9)
+        check_in_range("slip_margin", self.slip_margin, 0.0, 5.0)
+        check_in_range("max_slip_margin", self.max_slip_margin, 0.0, 5.0)
+        check_in_range("limit_scale", self.limit_scale, 0.1, 1.0)
+        check_in_range("min_phase_time", self.min_phase_time, 0.001, self.max_phase_time)
+        for name in ("guess_spin_rates", "guess_slide_times"):
+            values = as_float_array(name, getattr(self, name))
+            if values.ndim != 1 or values.size == 0:
+                raise ValueError(f"{name} = {getattr(self, name)} breaks 'a non-empty list'")
+
+
+def chebyshev_integration_matrix(n: int):
+    """Nodes tau (n,) on [0, 1] (Chebyshev-Lobatto) and S with (S f)(tau_i) = int_0^tau_i f.
+
+    Spectrally accurate for smooth f (the interpolating polynomial is integrated exactly).
+    """
+    k = np.arange(n)
+    x = -np.cos(np.pi * k / (n - 1))
+    vander = np.polynomial.chebyshev.chebvander(x, n - 1)
+    inv = np.linalg.inv(vander)
+    integ = np.zeros((n, n))
+    for j in range(n):
+        coeffs = np.polynomial.chebyshev.chebint(np.eye(n)[j], lbnd=-1.0)
+        integ[:, j] = np.polynomial.chebyshev.chebval(x, coeffs)
+    # d tau = dx / 2.
+    return 0.5 * (x + 1.0), 0.5 * integ @ inv
+
+
+def _barycentric_weights(n: int) -> np.ndarray:
+    w = np.ones(n)
+    w[0] = w[-1] = 0.5
+    w[1::2] *= -1.0
+    return w
+
+
+def _chebyshev_interpolate(nodes, values, tau):
+    """Barycentric interpolation of values (n, ...) at Chebyshev-Lobatto nodes to tau (m,)."""
+    w = _barycentric_weights(len(nodes))
+    diff = tau[:, None] - nodes[None, :]
+    exact = np.isclose(diff, 0.0, atol=1e-14)
+    diff = np.where(exact, 1.0, diff)
+    c = w[None, :] / diff
+    c = np.where(exact.any(axis=1, keepdims=True), exact.astype(float), c)
+    c /= c.sum(axis=1, keepdims=True)
+    return np.tensordot(c, values, axes=(1, 0))
+
+
+def _hermite_basis(s):
+    """Cubic Hermite basis h00, h01, h11 and their first two s-derivatives."""
+    h00 = 2 * s**3 - 3 * s**2 + 1
+    h01 = -2 * s**3 + 3 * s**2
+    h10 = s**3 - 2 * s**2 + s
+    h11 = s**3 - s**2
+    d = (6 * s**2 - 6 * s, -6 * s**2 + 6 * s, 3 * s**2 - 4 * s + 1, 3 * s**2 - 2 * s)
+    dd = (12 * s - 6, -12 * s + 6, 6 * s - 4, 6 * s - 2)
+    return (h00, h01, h10, h11), d, dd
+
+
+def _cubic_segment(q0, v0, q1, v1, duration, s):
+    """Cubic Hermite q(t), qdot, qddot at normalised times s (m,) (floats or Duals)."""
+    (h00, h01, h10, h11), (d00, d01, d10, d11), (e00, e01, e10, e11) = _hermite_basis(s)
+
+    def combine(b00, b01, b10, b11, power):
+        # q = b00 q0 + b01 q1 + T (b10 v0 + b11 v1); each s-derivative divides by T.
+        pos_part = _outer(b00, q0) + _outer(b01, q1)
+        vel_part = _outer(b10, v0) + _outer(b11, v1)
+        if power == 0:
+            return pos_part + vel_part * duration
+        if power == 1:
+            return pos_part / duration + vel_part
+        return pos_part / (duration * duration) + vel_part / duration
+
+    return (
+        combine(h00, h01, h10, h11, 0),
+        combine(d00, d01, d10, d11, 1),
+        combine(e00, e01, e10, e11, 2),
+    )
+
+
+def _outer(weights, vec):
+    """weights (m,) times vec (3,) -> (m, 3) for floats or Duals."""
+    if isinstance(vec, Dual):
+        return Dual(weights[:, None] * vec.val[None, :], weights[:, None, None] * vec.grad[None])
+    return weights[:, None] * np.asarray(vec)[None, :]
+
+
+def _rows(x):
+    """Broadcast a (3,) value to the row shape used below."""
+    return x
+
+
+@dataclasses.dataclass
+class PhaseSamples:
+    """Object and hand motion at the constraint samples of one evaluation."""
+
+    t: np.ndarray  # absolute times (float values)
+    q_o: object
+    q_o_dot: object
+    q_o_ddot: object
+    q_f: object
+    q_f_dot: object
+    q_f_ddot: object
+
+
+class RegraspProblem:
+    """Precomputed data and the evaluation of every constraint for one regrasp.
+
+    ``evaluate(z)`` works on floats and on :class:`Dual` z (exact Jacobians).
+    """
+
+    def __init__(self, r_init, r_goal, *, params: PinchGraspParams, arm: Arm3R,
+                 config: PlannerConfig):
+        self.params = params
+        self.arm = arm
+        self.config = config
+        self.r_init = as_float_array("r_init", r_init, (3,))
+        self.r_goal = as_float_array("r_goal", r_goal, (3,))
+        self.pinch = PinchGrasp(params)
+        self._check_grasp("r_init", self.r_init)
+        self._check_grasp("r_goal", self.r_goal)
+        delta = self.r_goal - self.r_init
+        delta[2] = math.remainder(delta[2], 2 * math.pi)  # shortest rotation
+        self.delta = delta
+        tol_p, tol_th = config.min_regrasp
+        if np.hypot(delta[0], delta[1]) < tol_p and abs(delta[2]) < tol_th:
+            raise ValueError(
+                f"r_goal - r_init = [{delta[0]:.2e} m, {delta[1]:.2e} m, "
+                f"{math.degrees(delta[2]):.3f} deg] breaks 'a regrasp of at least {tol_p:g} m or "
+                f"{math.degrees(tol_th):g} deg': the grasp is already at the goal, nothing to plan"
+            )
+        # Sticking-phase sample points and the grasp limit surfaces in body axes.
+        self.s_stick = np.linspace(0.0, 1.0, config.n_stick_samples)
+        self.gls_init = self.pinch.grasp_limit_surface(self.r_init[:2])
+        self.gls_goal = self.pinch.grasp_limit_surface(self.r_goal[:2])
+        # Sliding phase: nodes, quadrature and the body-axes frictional wrench w^B(tau).
+        self.tau, self.S = chebyshev_integration_matrix(config.n_slide_nodes)
+        tau = self.tau
+        self.sigma = 3 * tau**2 - 2 * tau**3
+        self.sigma_d = 6 * tau - 6 * tau**2
+        self.sigma_dd = 6 - 12 * tau
+        self.r_B = self.r_init[None] + self.sigma[:, None] * delta[None]
+        self.onset_nodes = np.nonzero(self.tau <= 0.25 + 1e-12)[0]
+        self.gls_onset = [self.pinch.grasp_limit_surface(self.r_B[i, :2]) for i in self.onset_nodes]
+        direction = np.broadcast_to(delta, (len(tau), 3))
+        f_finger = self.pinch.friction_wrench(self.r_B[:, :2], direction)  # F+ in body axes
+        x, y = self.r_B[:, 0], self.r_B[:, 1]
+        self.w_body = np.stack(
+            [f_finger[:, 0], f_finger[:, 1],
+             f_finger[:, 2] - y * f_finger[:, 0] + x * f_finger[:, 1]],
+            axis=1,
+        )
+        inertia = params.object_inertia
+        self.wz1 = self.S @ self.w_body[:, 2] / inertia  # int theta_ddot d tau (per T2)
+        self.wz2 = self.S @ self.wz1
+        self.g_over_m = params.gravity_wrench[:2] / params.object_mass
+
+    def _check_grasp(self, name, r):
+        gamma = float(np.hypot(r[0], r[1]))
+        if gamma > self.pinch.gamma_max:
+            raise ValueError(
+                f"{name} = [{r[0]:.4f} m, {r[1]:.4f} m, {math.degrees(r[2]):.1f} deg] puts the "
+                f"finger at gamma = {gamma:.4f} m, beyond gamma_max = {self.pinch.gamma_max:.4f} m "
+                "(Eq. B.12): the pinch would drop the object"
+            )
+        lx, ly = 0.5 * self.params.object_size
+        if abs(r[0]) > lx or abs(r[1]) > ly:
+            raise ValueError(
+                f"{name} = [{r[0]:.4f} m, {r[1]:.4f} m] puts the finger centre outside the "
+                f"{2 * lx:.3f} m x {2 * ly:.3f} m object (|x| <= {lx:g}, |y| <= {ly:g})"
+            )
+
+    # -- the motion -------------------------------------------------------------------
+    @staticmethod
+    def unpack(z):
+        return z[0], z[1], z[2], z[3:6], z[6:9], z[9:12], z[12:15]
+
+    def motion(self, z, *, s_stick=None, tau=None):
+        """Object and hand motion of the three phases at the sample points.
+
+        Returns three :class:`PhaseSamples`. ``s_stick`` / ``tau`` override the sample
+        points (floats only for ``tau``: it re-interpolates the sliding phase).
+        """
+        t1, t2, t3, q0, q1, v1, q_end = self.unpack(z)
+        s = self.s_stick if s_stick is None else s_stick
+        zero = q0 * 0.0
+        # Phase 1 (sticking).
+        qo1, qod1, qodd1 = _cubic_segment(q0, zero, q1, v1, t1, s)
+        qf1, qfd1, qfdd1 = self._attached(qo1, qod1, qodd1, self.r_init)
+        # Phase 2 (sliding): object by quadrature of the known body-axes wrench.
+        theta = q1[2] + v1[2] * t2 * self.tau + t2 * t2 * self.wz2
+        theta_d = v1[2] + t2 * self.wz1
+        theta_dd = Dual.constant(self.w_body[:, 2] / self.params.object_inertia, z.n) if isinstance(
+            z, Dual) else self.w_body[:, 2] / self.params.object_inertia
+        c, sn = np.cos(theta), np.sin(theta)
+        m = self.params.object_mass
+        ax = (c * self.w_body[:, 0] - sn * self.w_body[:, 1]) / m + self.g_over_m[0]
+        ay = (sn * self.w_body[:, 0] + c * self.w_body[:, 1]) / m + self.g_over_m[1]
+        acc = stack([ax, ay], axis=-1) if isinstance(z, Dual) else np.stack([ax, ay], axis=-1)
+        int1 = const_matmul(self.S, acc)
+        int2 = const_matmul(self.S, int1)
+        ones = np.ones_like(self.tau)
+        pos = _outer(ones, q1[0:2]) + _outer(self.tau, v1[0:2]) * t2 + int2 * (t2 * t2)
+        vel = _outer(np.ones_like(self.tau), v1[0:2]) + int1 * t2
+        if isinstance(z, Dual):
+            qo2 = stack([pos[:, 0], pos[:, 1], theta], axis=-1)
+            qod2 = stack([vel[:, 0], vel[:, 1], theta_d], axis=-1)
+            qodd2 = stack([acc[:, 0], acc[:, 1], theta_dd], axis=-1)
+        else:
+            qo2 = np.column_stack([pos, theta])
+            qod2 = np.column_stack([vel, theta_d])
+            qodd2 = np.column_stack([acc, theta_dd])
+        r_B_d = self.sigma_d[:, None] * self.delta[None] / 1.0
+        r_B_dd = self.sigma_dd[:, None] * self.delta[None]
+        if isinstance(t2, Dual):
+            rel_d, rel_dd = _scale_rows(r_B_d, 1.0 / t2), _scale_rows(r_B_dd, 1.0 / (t2 * t2))
+        else:
+            rel_d, rel_dd = r_B_d / t2, r_B_dd / (t2 * t2)
+        r_f, r_f_d, r_f_dd = relative_to_world(
+            self.r_B, rel_d, rel_dd, qo2[:, 2], qod2[:, 2], qodd2[:, 2])
+        qf2, qfd2, qfdd2 = qo2 + r_f, qod2 + r_f_d, qodd2 + r_f_dd
+        # Phase 3 (sticking) from the end of sliding to rest at q_o(T_total).
+        q2_end, v2_end = qo2[-1], qod2[-1]
+        qo3, qod3, qodd3 = _cubic_segment(q2_end, v2_end, q_end, zero, t3, s)
+        qf3, qfd3, qfdd3 = self._attached(qo3, qod3, qodd3, self.r_goal)
+        tv = [float(_val(t1)), float(_val(t2)), float(_val(t3))]
+        times = (s * tv[0], tv[0] + self.tau * tv[1], tv[0] + tv[1] + s * tv[2])
+        return (
+            PhaseSamples(times[0], qo1, qod1, qodd1, qf1, qfd1, qfdd1),
+            PhaseSamples(times[1], qo2, qod2, qodd2, qf2, qfd2, qfdd2),
+            PhaseSamples(times[2], qo3, qod3, qodd3, qf3, qfd3, qfdd3),
+        )
+
+    def _attached(self, q_o, q_o_dot, q_o_ddot, r_B):
+        """Finger motion rigidly attached to the object at relative pose r_B."""
+        zeros = np.zeros_like(_val(q_o))
+        r_B_rows = np.broadcast_to(r_B, zeros.shape)
+        r_f, r_f_d, r_f_dd = relative_to_world(
+            r_B_rows, zeros, zeros, q_o[..., 2], q_o_dot[..., 2], q_o_ddot[..., 2]
+        )
+        return q_o + r_f, q_o_dot + r_f_d, q_o_ddot + r_f_dd
+
+    def required_wrench_body(self, samples: PhaseSamples):
+        """M q_o_ddot - g rotated into body axes (Eq. 4.13)."""
+        p = self.params
+        fx = p.object_mass * samples.q_o_ddot[..., 0] - p.gravity_wrench[0]
+        fy = p.object_mass * samples.q_o_ddot[..., 1] - p.gravity_wrench[1]
+        fz = p.object_inertia * samples.q_o_ddot[..., 2] - p.gravity_wrench[2]
+        c, s = np.cos(samples.q_o[..., 2]), np.sin(samples.q_o[..., 2])
+        items = [c * fx + s * fy, -s * fx + c * fy, fz]
+        return stack(items, axis=-1) if isinstance(fx, Dual) else np.stack(items, axis=-1)
+
+    def constraints(self, x) -> dict:
+        """Named constraint values at x = [z (15), s], each an array that must be >= 0.
+
+        s is the fraction of the Table 4.1 velocity and acceleration limits the motion may
+        use; those constraints read s lim_min <= value <= s lim_max, normalised by the
+        limit. Works on floats and Duals.
+        """
+        z, util = x[:15], x[15]
+        margin = x[16] if len(x) > 16 else self.config.slip_margin
+        ph1, ph2, ph3 = self.motion(z)
+        out = {}
+        for name, phase, gls in (("stick_phase1", ph1, self.gls_init),
+                                 ("stick_phase3", ph3, self.gls_goal)):
+            wrench = self.required_wrench_body(phase)
+            out[name] = (1.0 - self.config.stick_margin) - _gauge(gls, wrench)
+        out["slip_onset"] = self._slip_onset(ph2, margin)
+        pose = _concat([ph1.q_f, ph2.q_f, ph3.q_f])
+        pose_d = _concat([ph1.q_f_dot, ph2.q_f_dot, ph3.q_f_dot])
+        pose_dd = _concat([ph1.q_f_ddot, ph2.q_f_ddot, ph3.q_f_ddot])
+        out["workspace"] = self.arm.workspace_margin(pose).reshape(-1)
+        motion = self.arm.joint_motion(pose, pose_d, pose_dd, clip=True)
+        lim = self.arm.limits
+        q = motion.q
+        pm = self.config.position_margin
+        out["joint_position"] = _concat([
+            (q - (lim.position_min + pm)).reshape(-1), ((lim.position_max - pm) - q).reshape(-1)])
+        for name, value, low, high in (
+            ("joint_velocity", motion.qd, lim.velocity_min, lim.velocity_max),
+            ("joint_acceleration", motion.qdd, lim.acceleration_min, lim.acceleration_max),
+        ):
+            upper = (high * util - value) / high
+            lower = (value - low * util) / (-low)
+            out[name] = _concat([upper.reshape(-1), lower.reshape(-1)])
+        return out
+
+    def _slip_onset(self, ph2: PhaseSamples, margin):
+        """gauge(sticking wrench for the planned hand motion) - (1 + slip_margin) >= 0."""
+        idx = self.onset_nodes
+        pieces = []
+        for k, gls in zip(idx, self.gls_onset):
+            r_B = self.r_B[k]
+            q_f, qd_f, qdd_f = ph2.q_f[k], ph2.q_f_dot[k], ph2.q_f_ddot[k]
+            zero = np.zeros(3)
+            # Object rigidly attached at r_B: theta_o = theta_f - theta_r, and the
+            # acceleration of its CM from Eq. (4.20) with zero relative motion.
+            theta = q_f[2] - r_B[2]
+            _, _, r_dd = relative_to_world(r_B, zero, zero, theta, qd_f[2], qdd_f[2])
+            qdd_o = qdd_f - r_dd
+            samples = PhaseSamples(np.zeros(1), _row(_stack3(q_f[0] - 0.0 * theta, q_f[1], theta)),
+                                   None, _row(qdd_o), None, None, None)
+            pieces.append(_gauge(gls, self.required_wrench_body(samples)))
+        onset = _concat(pieces)
+        return onset - (1.0 + margin)
+
+    def utilisation(self, z) -> float:
+        """Largest |joint velocity or acceleration| / limit over the samples (floats)."""
+        ph = self.motion(np.asarray(z, dtype=float))
+        pose = np.concatenate([p.q_f for p in ph])
+        pose_d = np.concatenate([p.q_f_dot for p in ph])
+        pose_dd = np.concatenate([p.q_f_ddot for p in ph])
+        m = self.arm.joint_motion(pose, pose_d, pose_dd, clip=True)
+        lim = self.arm.limits
+        ratios = [m.qd / lim.velocity_max, m.qd / lim.velocity_min,
+                  m.qdd / lim.acceleration_max, m.qdd / lim.acceleration_min]
+        return float(np.max(np.concatenate(ratios)))
+
+    # -- heuristic initial guess -------------------------------------------------------
+    def spin_guess(self, *, omega: float, t2: float, theta1: float, centre) -> np.ndarray:
+        """One candidate of the heuristic initial guess (see :meth:`initial_guess`).
+
+        The object spins at ``omega`` through the slide; with the body-fixed friction
+        acceleration a^B its centre then circles ``centre`` at radius |a| / omega^2.
+        """
+        cfg = self.config
+        p = self.params
+        w_mid = self.w_body[len(self.tau) // 2]
+        a_body = w_mid[:2] / p.object_mass
+        alpha = w_mid[2] / p.object_inertia
+
+        def rot(theta):
+            c, s = math.cos(theta), math.sin(theta)
+            return np.array([[c, -s], [s, c]])
+
+        def state(theta, rate):
+            # Circle kinematics p = c - R(theta) a / w^2, pdot = -(1/w) J R(theta) a.
+            ra = rot(theta) @ a_body
+            pos = np.asarray(centre, float) - ra / rate**2
+            vel = -np.array([-ra[1], ra[0]]) / rate
+            return np.array([pos[0], pos[1], theta]), np.array([vel[0], vel[1], rate])
+
+        omega1 = omega - 0.5 * alpha * t2  # so the mid-slide rate is omega
+        q1, v1 = state(theta1, omega1)
+        theta2 = theta1 + omega1 * t2 + 0.5 * alpha * t2 * t2
+        q2, v2 = state(theta2, omega1 + alpha * t2)
+        a_stick = cfg.guess_stick_fraction * self.pinch.max_friction_force / p.object_mass
+        alpha_stick = cfg.guess_stick_fraction * cfg.guess_spin_acceleration
+        t1 = max(1.5 * abs(v1[2]) / alpha_stick, 1.5 * float(np.hypot(v1[0], v1[1])) / a_stick,
+                 4 * cfg.min_phase_time)
+        t3 = max(1.5 * abs(v2[2]) / alpha_stick, 1.5 * float(np.hypot(v2[0], v2[1])) / a_stick,
+                 4 * cfg.min_phase_time)
+        q0 = q1 - 0.5 * v1 * t1
+        q_end = q2 + 0.5 * v2 * t3
+        times = np.clip([t1, t2, t3], cfg.min_phase_time, cfg.max_phase_time)
+        return np.concatenate([times, q0, q1, v1, q_end])
+
+    def candidate_guesses(self) -> list:
+        """Spin-template candidates over rate, slide time and phase (see initial_guess)."""
+        cfg = self.config
+        out = []
+        for omega in cfg.guess_spin_rates:
+            for sign in (1.0, -1.0):
+                for t2 in cfg.guess_slide_times:
+                    for theta1 in np.linspace(0.0, 2 * math.pi, 4, endpoint=False):
+                        out.append(self.spin_guess(omega=sign * omega, t2=t2, theta1=theta1,
+                                                   centre=cfg.guess_spin_centre))
+        return out
+
+    def violation(self, z) -> float:
+        """Guess score: summed violations of the hard constraints plus the utilisation."""
+        util = self.utilisation(z)
+        if not np.isfinite(util):
+            return np.inf
+        total = util
+        values = self.constraints(np.concatenate([np.asarray(z, float), [util]]))
+        for name in ("stick_phase1", "stick_phase3", "slip_onset", "workspace",
+                     "joint_position"):
+            total += 10.0 * float(np.sum(np.maximum(0.0, -values[name])))
+        return total
+
+    def initial_guess(self, *, count: int = 1):
+        """The heuristic initial guess of the 15 design variables (documented heuristics).
+
+        While sliding, friction accelerates the object by a = w^B / M, a known direction in
+        body axes (|a| ~ mu (|f_N1| + f_N2) / m ~ 15 m/s^2 for Table 4.2). Held in one
+        world direction for the whole slide, that would change the object's (and hand's)
+        velocity by |a| T2, more than the WAM can give. So the guess spins the object:
+        at rate omega the body-fixed acceleration turns with it and the centre of mass
+        only circles a point at radius |a| / omega^2 with speed |a| / |omega|
+        (:meth:`spin_guess`). The sticking phases spin up from rest and back down within
+        guess_stick_fraction of the friction capacity (linear) and of
+        guess_spin_acceleration (angular), like the 1-DOF template's first and last
+        phases (Sec. 4.1.3). Candidates over guess_spin_rates (both senses),
+        guess_slide_times and four spin phases are scored by constraint violation plus
+        rate-limit utilisation; the best (or the ``count`` best) are returned.
+        """
+        scored = []
+        for z in self.candidate_guesses():
+            score = self.violation(z)
+            if np.isfinite(score):
+                scored.append((score, z))
+        scored.sort(key=lambda item: item[0])
+        if not scored:
+            raise ValueError("no heuristic initial guess has finite constraint values")
+        if count == 1:
+            return scored[0][1]
+        return [z for _, z in scored[:count]]
+
+
+def _val(x):
+    return x.val if isinstance(x, Dual) else x
+
+
+def _row(x):
+    """(3,) -> (1, 3) for floats or Duals."""
+    return x.reshape(1, 3) if isinstance(x, Dual) else np.asarray(x).reshape(1, 3)
+
+
+def _stack3(a, b, c):
+    if any(isinstance(v, Dual) for v in (a, b, c)):
+        return stack([a, b, c], axis=-1)
+    return np.array([a, b, c], dtype=float)
+
+
+def _scale_rows(rows, factor: Dual):
+    """Constant rows (m, 3) times a scalar Dual."""
+    return Dual(rows * factor.val, rows[..., None] * factor.grad)
+
+
+def _concat(items):
+    if isinstance(items[0], Dual):
+        return Dual(np.concatenate([x.val for x in items]), np.concatenate([x.grad for x in items]))
+    return np.concatenate(items)
+
+
+def _gauge(gls: GraspLimitSurface, wrench):
+    """Gauge of wrench rows (float or Dual); derivative u* . d wrench (envelope theorem)."""
+    values = _val(wrench)
+    result = gls.solve_gauge(values)
+    if isinstance(wrench, Dual):
+        grad = np.einsum("mi,mij->mj", result.normal, wrench.grad)
+        return Dual(result.gauge, grad)
+    return result.gauge
+
+
+# -- MathematicalProgram wrapper --------------------------------------------------------
+
+
+class _Evaluator:
+    """Caches one Dual evaluation of all constraints per decision-variable value."""
+
+    def __init__(self, problem: RegraspProblem):
+        self.problem = problem
+        self._key = None
+        self._values = None
+        self.evaluations = 0
+
+    def values(self, z_float: np.ndarray) -> dict:
+        key = z_float.tobytes()
+        if key != self._key:
+            self._values = self.problem.constraints(seed(z_float))
+            self._key = key
+            self.evaluations += 1
+        return self._values
+
+    def make(self, name):
+        def constraint(z):
+            if z.dtype == object:
+                zv = ExtractValue(z).ravel()
+                dz = ExtractGradient(z)
+                d = self.values(zv)[name]
+                return InitializeAutoDiff(d.val, d.grad @ dz)
+            return self.values(np.asarray(z, dtype=float))[name].val
+
+        return constraint
+
+
+def _objective_weights(problem: RegraspProblem, robust: bool = False) -> np.ndarray:
+    """Linear cost c . x: time_weight per second of motion plus the utilisation s
+    (first solve, x = [z, s]) or minus the slip margin m (robust solve, x = [z, s, m])."""
+    c = np.zeros(17 if robust else 16)
+    c[:3] = problem.config.time_weight
+    if robust:
+        c[16] = -1.0
+    else:
+        c[15] = 1.0
+    return c
+
+
+def _variable_bounds(problem: RegraspProblem, robust: bool):
+    cfg = problem.config
+    low = np.full(17 if robust else 16, -np.inf)
+    high = np.full_like(low, np.inf)
+    low[:3], high[:3] = cfg.min_phase_time, cfg.max_phase_time
+    if robust:
+        low[15], high[15] = 0.0, cfg.limit_scale
+        low[16], high[16] = cfg.slip_margin, cfg.max_slip_margin
+    else:
+        low[15] = cfg.utilisation_floor
+    return low, high
+
+
+def _start(problem: RegraspProblem, guess: np.ndarray) -> np.ndarray:
+    util = problem.utilisation(guess)
+    floor = problem.config.utilisation_floor
+    s0 = min(max(util, 0.05, floor), 1e3) if np.isfinite(util) else 1e3
+    return np.concatenate([guess, [s0]])
+
+
+def _build_program(problem: RegraspProblem, x0: np.ndarray, robust: bool = False):
+    cfg = problem.config
+    prog = MathematicalProgram()
+    x = prog.NewContinuousVariables(15, "z")
+    util = prog.NewContinuousVariables(1, "s")
+    xs = np.concatenate([x, util])
+    if robust:
+        xs = np.concatenate([xs, prog.NewContinuousVariables(1, "m")])
+    low, high = _variable_bounds(problem, robust)
+    prog.AddBoundingBoxConstraint(low[:3], high[:3], x[:3]).evaluator(
+    ).set_description("phase_time_bounds")
+    prog.AddBoundingBoxConstraint(low[15:], high[15:], xs[15:]).evaluator(
+    ).set_description("utilisation_and_margin_bounds")
+    evaluator = _Evaluator(problem)
+    sizes = {k: v.val.size for k, v in problem.constraints(seed(x0)).items()}
+    for name in CONSTRAINT_NAMES:
+        binding = prog.AddConstraint(
+            evaluator.make(name), np.zeros(sizes[name]), np.full(sizes[name], np.inf), xs,
+            description=name,
+        )
+        binding.evaluator().set_description(name)
+    prog.AddLinearCost(_objective_weights(problem, robust), 0.0, xs)
+    if cfg.regularisation > 0:
+        scale = np.array([0.1] * 3 + [0.05, 0.05, 0.3] * 2 + [0.5, 0.5, 3.0] + [0.05, 0.05, 0.3])
+        prog.AddQuadraticErrorCost(np.diag(cfg.regularisation / scale**2), x0[:15], x)
+    prog.SetInitialGuess(xs, x0)
+    return prog, xs, evaluator
+
+
+def residuals(problem: RegraspProblem, z: np.ndarray) -> dict:
+    """Largest violation of each named constraint at z (<= 0 satisfied), with the joint
+    velocity and acceleration limits at ``limit_scale`` of Table 4.1 (in limit fractions)."""
+    x = np.concatenate([np.asarray(z[:15], float), [problem.config.limit_scale]])
+    out = {name: float(-np.min(v)) for name, v in problem.constraints(x).items()}
+    t = np.asarray(z[:3])
+    cfg = problem.config
+    out["phase_time_bounds"] = float(
+        max(np.max(cfg.min_phase_time - t), np.max(t - cfg.max_phase_time)))
+    return out
+
+
+def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray, robust: bool = False):
+    """The same program with scipy's SLSQP (the Python counterpart of fmincon SQP)."""
+    from scipy.optimize import minimize
+
+    evaluator = _Evaluator(problem)
+    c = _objective_weights(problem, robust)
+    cons = []
+    for name in CONSTRAINT_NAMES:
+        cons.append({
+            "type": "ineq",
+            "fun": (lambda v, n=name: evaluator.values(v)[n].val),
+            "jac": (lambda v, n=name: evaluator.values(v)[n].grad),
+        })
+    cfg = problem.config
+    low, high = _variable_bounds(problem, robust)
+    bounds = [(None if not np.isfinite(lo) else lo, None if not np.isfinite(hi) else hi)
+              for lo, hi in zip(low, high)]
+    res = minimize(
+        lambda v: float(c @ v), x0, jac=lambda v: c, method="SLSQP", bounds=bounds,
+        constraints=cons,
+        options={"maxiter": cfg.robust_max_iterations if robust else cfg.max_iterations,
+                 "ftol": 1e-9},
+    )
+    return res.x, bool(res.success), str(res.message), evaluator.evaluations
+
+
+def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
+                x0: np.ndarray | None = None, robust: bool = False):
+    x0 = _start(problem, guess) if x0 is None else x0
+    cfg = problem.config
+    if cfg.solver == "slsqp":
+        x, ok, status, evaluations = _solve_slsqp(problem, x0, robust)
+        return x, ok, status, evaluations
+    prog, xs, evaluator = _build_program(problem, x0, robust)
+    options = SolverOptions()
+    if cfg.solver == "snopt":
+        solver = SnoptSolver()
+        options.SetOption(solver.solver_id(), "Major iterations limit",
+                          cfg.robust_max_iterations if robust else cfg.max_iterations)
+        options.SetOption(solver.solver_id(), "Major feasibility tolerance", 1e-7)
+        options.SetOption(solver.solver_id(), "Major optimality tolerance",
+                          cfg.optimality_tolerance)
+        if cfg.snopt_scale_option:
+            options.SetOption(solver.solver_id(), "Scale option", cfg.snopt_scale_option)
+    else:
+        solver = IpoptSolver()
+        options.SetOption(solver.solver_id(), "max_iter",
+                          cfg.robust_max_iterations if robust else cfg.max_iterations)
+        options.SetOption(solver.solver_id(), "print_level", 0)
+        options.SetOption(solver.solver_id(), "tol", 1e-6)
+        options.SetOption(solver.solver_id(), "constr_viol_tol", 1e-8)
+    if not solver.available():
+        raise ValueError(f"solver = {cfg.solver!r} is not available in this pydrake build")
+    result = solver.Solve(prog, x0, options)
+    x = result.GetSolution(xs)
+    status = str(result.get_solution_result()).split(".")[-1]
+    if not result.is_success():
+        failed = result.GetInfeasibleConstraintNames(prog, tol=cfg.feasibility_tolerance)
+        if failed:
+            groups = sorted({name.split("[")[0] for name in failed})
+            status += "; infeasible: " + ", ".join(groups)
+    return x, bool(result.is_success()), status, evaluator.evaluations
+
+
+def _acceptable(problem: RegraspProblem, x: np.ndarray) -> bool:
+    if not np.all(np.isfinite(x)):
+        return False
+    res = residuals(problem, x[:15])
+    return max(res.values()) <= problem.config.feasibility_tolerance
+
+
+def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None):
+    """Solve; returns (x = [z, s], solver_success, status, evaluations, solve seconds).
+
+    Without ``guess`` it starts from the best-scored heuristic guess and, while the
+    result is not within the limits, from the next ones (up to ``max_starts``),
+    keeping the best (lowest utilisation among feasible, else lowest violation).
+    """
+    start = time.perf_counter()
+    # initial_guess(count=1) returns one array, not a list: make rows either way.
+    guesses = np.atleast_2d(np.asarray(guess, float)[:15] if guess is not None
+                            else problem.initial_guess(count=problem.config.max_starts))
+    best = None
+    total_evaluations = 0
+    for attempt, g in enumerate(guesses):
+        x, ok, status, evaluations = _solve_once(problem, g)
+        total_evaluations += evaluations
+        good = _acceptable(problem, x)
+        key = (0 if good else 1, float(x[15]) if good else problem.violation(x[:15]))
+        if best is None or key < best[0]:
+            best = (key, x, ok, status + (f" (start {attempt + 1})" if attempt else ""))
+        if good:
+            break
+    _, x, ok, status = best
+    return x, ok, status, total_evaluations, time.perf_counter() - start
+
+
+def robustify(problem: RegraspProblem, x: np.ndarray):
+    """Second solve: maximise the slip margin m with s <= limit_scale, from a plan x = [z, s].
+
+    Returns (x_robust = [z, s, m] or None when it did not improve, status, evaluations,
+    seconds). The first solve found the least arm a plan needs; this one spends the
+    rest on making the slide start even with friction up to m above the planner's
+    (the relative accelerations grow, like a_f > a_o in Theorem 1), so executions with
+    under-estimated friction undershoot less.
+    """
+    cfg = problem.config
+    start = time.perf_counter()
+    if cfg.max_slip_margin <= cfg.slip_margin:
+        return None, "robust solve disabled", 0, 0.0
+    x0 = np.concatenate([x[:15], [min(float(x[15]), cfg.limit_scale), cfg.slip_margin]])
+    xr, ok, status, evaluations = _solve_once(problem, x0=x0, robust=True)
+    elapsed = time.perf_counter() - start
+    if not (np.all(np.isfinite(xr)) and _acceptable(problem, xr[:15])) or xr[16] <= cfg.slip_margin:
+        return None, status, evaluations, elapsed
+    return xr, status, evaluations, elapsed
+
+
+def plan_dynamic_regrasp(
+    r_init,
+    r_goal,
+    *,
+    params: PinchGraspParams | None = None,
+    arm: Arm3R | None = None,
+    config: PlannerConfig | None = None,
+    validate: bool = True,
+    refine: bool = True,
+    knot_dt: float = 2e-3,
+) -> DynamicRegraspPlan:
+    """Plan the hand motion that slides the pinched object from r_init to r_goal (Sec. 4.5).
+
+    ``r_init``, ``r_goal`` = [x, y, theta] of the finger relative to the object, in the
+    object's body frame [m, m, rad]. Returns a :class:`DynamicRegraspPlan`; a failed or
+    infeasible solve returns ``success=False`` with the reason and the residual of every
+    named constraint (never a half-valid plan). Bad input raises ``ValueError``.
+    With ``validate`` the plan is forward-simulated by the analytic pinch simulator
+    (:func:`planning.pinch.validation.validate_plan`) and an invalid plan is a failure.
+    """
+    params = PinchGraspParams() if params is None else params
+    arm = Arm3R() if arm is None else arm
+    config = PlannerConfig() if config is None else config
+    problem = RegraspProblem(r_init, r_goal, params=params, arm=arm, config=config)
+    x, ok, status, evaluations, elapsed = solve_program(problem)
+    z = x[:15]
+    utilisation = float(x[15])
+    res = residuals(problem, z)
+    res["utilisation"] = utilisation
+    failed = [f"{k} violated by {v:.3g}" for k, v in res.items()
+              if k not in ("utilisation", "slip_margin") and v > config.feasibility_tolerance]
+    base = dict(
+        r_init=problem.r_init, r_goal=problem.r_goal, params=params, limits=arm.limits,
+        solver=config.solver, solver_status=status, solve_time=elapsed,
+        constraint_residuals=res, decision_variables=z,
+    )
+    if failed or not np.all(np.isfinite(z)):
+        reason = f"{config.solver} did not find a feasible plan ({status}): " + "; ".join(failed)
+        if utilisation > config.limit_scale:
+            reason += (f"; the best motion found needs {utilisation:.2f} x the Table 4.1 joint "
+                       f"velocity/acceleration limits (allowed {config.limit_scale:g})")
+        return DynamicRegraspPlan(
+            success=False, reason=reason, phase_times=np.zeros(3), q_object=None, q_hand=None,
+            r_f_B=None, joint_q=None, **base,
+        )
+    xr, status_r, evaluations_r, elapsed_r = robustify(problem, x)
+    elapsed += elapsed_r
+    evaluations += evaluations_r
+    margin = config.slip_margin
+    if xr is not None:
+        z, margin = xr[:15], float(xr[16])
+        res = residuals(problem, z)
+        res["utilisation"] = float(xr[15])
+        base.update(decision_variables=z, constraint_residuals=res,
+                    solver_status=status + "; robust solve: " + status_r)
+    res["slip_margin"] = margin
+    base["solve_time"] = elapsed
+    plan = build_plan(problem, z, knot_dt=knot_dt, **base)
+    plan.reason = (f"solved by {config.solver} in {elapsed:.3f} s ({evaluations} evaluations); "
+                   f"slip margin {margin:.2f}")
+    if validate:
+        from planning.pinch.validation import validate_plan
+
+        plan.validation = validate_plan(plan, problem=problem)
+        if not plan.validation.valid and refine:
+            # Constraints hold at the samples but not everywhere: re-solve once with twice
+            # the samples, starting from this solution.
+            finer = dataclasses.replace(
+                config, n_stick_samples=2 * config.n_stick_samples,
+                n_slide_nodes=2 * config.n_slide_nodes,
+            )
+            return _refined(problem, finer, z, elapsed, knot_dt, base, plan.validation)
+        if not plan.validation.valid:
+            return DynamicRegraspPlan(
+                success=False,
+                reason="plan failed validation: " + "; ".join(plan.validation.failures),
+                phase_times=np.zeros(3), q_object=None, q_hand=None, r_f_B=None, joint_q=None,
+                validation=plan.validation, **base,
+            )
+    return plan
+
+
+def _refined(problem, config, z, elapsed, knot_dt, base, first_validation):
+    from planning.pinch.validation import validate_plan
+
+    finer = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
+                           arm=problem.arm, config=config)
+    x, ok, status, evaluations, more = solve_program(finer, guess=z)
+    elapsed += more
+    z = x[:15]
+    res = residuals(finer, z)
+    res["utilisation"] = float(x[15])
+    res["slip_margin"] = config.slip_margin
+    feasible = all(v <= config.feasibility_tolerance for k, v in res.items()
+                   if k not in ("utilisation", "slip_margin"))
+    if feasible:
+        xr, _, _, more = robustify(finer, x)
+        elapsed += more
+        if xr is not None:
+            z = xr[:15]
+            res = residuals(finer, z)
+            res["utilisation"], res["slip_margin"] = float(xr[15]), float(xr[16])
+    base = dict(base, solver_status=status + " (refined)", solve_time=elapsed,
+                constraint_residuals=res, decision_variables=z)
+    failures = [k for k, v in res.items()
+                if k not in ("utilisation", "slip_margin") and v > config.feasibility_tolerance]
+    if not failures:
+        plan = build_plan(finer, z, knot_dt=knot_dt, **base)
+        plan.validation = validate_plan(plan, problem=finer)
+        if plan.validation.valid:
+            plan.reason = (f"solved by {config.solver} in {elapsed:.3f} s, refined to "
+                           f"{config.n_stick_samples}/{config.n_slide_nodes} samples")
+            return plan
+        first_validation = plan.validation
+    return DynamicRegraspPlan(
+        success=False,
+        reason="plan failed validation: " + "; ".join(first_validation.failures),
+        phase_times=np.zeros(3), q_object=None, q_hand=None, r_f_B=None, joint_q=None,
+        validation=first_validation, **base,
+    )
+
+
+def dense_motion(problem: RegraspProblem, z: np.ndarray, t: np.ndarray):
+    """Object and hand pose/velocity/acceleration at arbitrary times t (floats), (N, 3) each.
+
+    Sticking phases are evaluated in closed form; the sliding phase is interpolated
+    from its Chebyshev nodes (spectrally accurate).
+    """
+    t1, t2, t3 = z[:3]
+    t = np.asarray(t, dtype=float)
+    out = {k: np.zeros((t.size, 3)) for k in ("q_o", "q_o_dot", "q_o_ddot", "q_f", "q_f_dot",
+                                               "q_f_ddot")}
+    in1 = t < t1
+    in3 = t > t1 + t2
+    in2 = ~(in1 | in3)
+    s1 = np.clip(t[in1] / t1, 0, 1)
+    s3 = np.clip((t[in3] - t1 - t2) / t3, 0, 1)
+    ph1, _, _ = problem.motion(z, s_stick=s1) if s1.size else (None, None, None)
+    _, ph2, _ = problem.motion(z)
+    _, _, ph3 = problem.motion(z, s_stick=s3) if s3.size else (None, None, None)
+    tau = np.clip((t[in2] - t1) / t2, 0, 1)
+    for key in out:
+        if ph1 is not None:
+            out[key][in1] = getattr(ph1, key)
+        if ph3 is not None:
+            out[key][in3] = getattr(ph3, key)
+        if tau.size:
+            out[key][in2] = _chebyshev_interpolate(problem.tau, getattr(ph2, key), tau)
+    return out
+
+
+def build_plan(problem: RegraspProblem, z: np.ndarray, *, knot_dt: float,
+               **base) -> DynamicRegraspPlan:
+    """Pack the solution into PiecewisePolynomial trajectories on a common knot grid."""
+    t1, t2, t3 = (float(v) for v in z[:3])
+    total = t1 + t2 + t3
+    pieces = []
+    for start, duration in ((0.0, t1), (t1, t2), (t1 + t2, t3)):
+        n = max(2, int(math.ceil(duration / knot_dt)) + 1)
+        pieces.append(start + np.linspace(0.0, duration, n))
+    knots = np.unique(np.concatenate(pieces))
+    knots[-1] = total
+    motion = dense_motion(problem, z, knots)
+    r_B = np.zeros_like(motion["q_o"])
+    r_B_dot = np.zeros_like(r_B)
+    c, s = np.cos(motion["q_o"][:, 2]), np.sin(motion["q_o"][:, 2])
+    dp = motion["q_f"][:, :2] - motion["q_o"][:, :2]
+    dv = motion["q_f_dot"][:, :2] - motion["q_o_dot"][:, :2]
+    w = motion["q_o_dot"][:, 2]
+    r_B[:, 0] = c * dp[:, 0] + s * dp[:, 1]
+    r_B[:, 1] = -s * dp[:, 0] + c * dp[:, 1]
+    r_B[:, 2] = motion["q_f"][:, 2] - motion["q_o"][:, 2]
+    # d/dt of R(-theta) dp = R(-theta) (dv - w J dp).
+    ex = dv[:, 0] + w * dp[:, 1]
+    ey = dv[:, 1] - w * dp[:, 0]
+    r_B_dot[:, 0] = c * ex + s * ey
+    r_B_dot[:, 1] = -s * ex + c * ey
+    r_B_dot[:, 2] = motion["q_f_dot"][:, 2] - w
+    joints = problem.arm.joint_motion(motion["q_f"], motion["q_f_dot"], motion["q_f_ddot"])
+    return DynamicRegraspPlan(
+        success=True,
+        reason="",
+        phase_times=np.array([t1, t2, t3]),
+        q_object=hermite(knots, motion["q_o"], motion["q_o_dot"]),
+        q_hand=hermite(knots, motion["q_f"], motion["q_f_dot"]),
+        r_f_B=hermite(knots, r_B, r_B_dot),
+        joint_q=hermite(knots, joints.q, joints.qd),
+        **base,
+    )
+
+
+def warn_if_radians(name: str, theta_deg: float) -> None:
+    """Warn when an angle given in degrees looks like radians (CLI helper)."""
+    if 0.0 < abs(theta_deg) <= 2 * math.pi + 1e-9:
+        warnings.warn(
+            f"{name} theta = {theta_deg:g} deg looks like radians (|value| <= 2 pi); "
+            "angles are in degrees at the command line",
+            stacklevel=2,
+        )
+
+
+# Keep the limits type importable from here for callers building arms.
+__all__ += ["ArmLimits", "dense_motion", "build_plan", "residuals", "solve_program",
+            "warn_if_radians"]

@@ -1,0 +1,99 @@
+"""Validation of every dynamic regrasp plan (issue 3, part 4).
+
+A plan is valid when, forward-simulated with the analytic pinch simulator at the
+planning friction,
+
+* the final r_f^B reaches the goal within 0.5 mm and 0.5 deg;
+* the sticking phases really stick: slip starts at T1 (not before) and the object
+  sticks again at T1 + T2 and stays stuck;
+
+and its joint motion, evaluated in closed form on a 1 ms grid (not only at the
+optimiser's samples), respects the position, velocity and acceleration limits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from drake_slide.pinch_sim import HandMotion, simulate_pinch
+from planning.pinch.plan import DynamicRegraspPlan, PlanValidation
+
+__all__ = ["validate_plan", "GOAL_TOLERANCE"]
+
+# Final-error tolerance of the issue: 0.5 mm and 0.5 deg.
+GOAL_TOLERANCE = (5e-4, math.radians(0.5))
+# Slip may start/stop this close to the planned phase boundaries [s] (the simulator's
+# event location and the knot spline of the hand motion resolve them to ~1e-6 s).
+EVENT_TOLERANCE = 2e-3
+
+
+def validate_plan(plan: DynamicRegraspPlan, *, problem=None, mu: float | None = None,
+                  check_dt: float = 1e-3) -> PlanValidation:
+    """Forward-simulate ``plan`` and check goal, sticking and joint limits (see module doc)."""
+    plan.require_success()
+    failures = []
+    t1, t2, _ = plan.phase_times
+    hand = HandMotion.from_trajectory(plan.q_hand, breaks=(t1, t1 + t2))
+    sim = simulate_pinch(hand, plan.r_init, plan.params, mu=mu, settle_time=0.5)
+    if not sim.success:
+        failures.append(f"forward simulation failed: {sim.reason}")
+    error = sim.final_r_f_B - plan.r_goal
+    error[2] = math.remainder(error[2], 2 * math.pi)
+    if np.hypot(error[0], error[1]) > GOAL_TOLERANCE[0] or abs(error[2]) > GOAL_TOLERANCE[1]:
+        failures.append(
+            f"final r_f^B misses the goal by [{error[0] * 1e3:.3f} mm, {error[1] * 1e3:.3f} mm, "
+            f"{math.degrees(error[2]):.3f} deg] (tolerance 0.5 mm, 0.5 deg)"
+        )
+    slides = sim.slide_intervals()
+    sticking_held = True
+    if not slides:
+        sticking_held = False
+        failures.append("the object never slid")
+    else:
+        first_start = slides[0][0]
+        last_end = slides[-1][1]
+        if first_start < t1 - EVENT_TOLERANCE:
+            sticking_held = False
+            failures.append(f"slip started at {first_start:.4f} s, before T1 = {t1:.4f} s")
+        if last_end > t1 + t2 + EVENT_TOLERANCE or len(slides) > 1:
+            sticking_held = False
+            failures.append(
+                f"sliding intervals {[(round(a, 4), round(b, 4)) for a, b in slides]} extend "
+                f"past T1 + T2 = {t1 + t2:.4f} s"
+            )
+    # Joint limits on a 1 ms grid from the closed-form motion.
+    margins = {}
+    if problem is not None:
+        from planning.pinch.regrasp_program import dense_motion
+
+        t = np.arange(0.0, plan.total_time, check_dt)
+        t = np.unique(np.concatenate([t, [t1, t1 + t2, plan.total_time]]))
+        motion = dense_motion(problem, plan.decision_variables, t)
+        joints = problem.arm.joint_motion(motion["q_f"], motion["q_f_dot"], motion["q_f_ddot"])
+        raw = problem.arm.limit_margins(joints, scale=1.0)
+    else:
+        t = np.arange(0.0, plan.total_time, check_dt)
+        q = np.array([plan.joint_q.value(ti).ravel() for ti in t])
+        qd = np.array([plan.joint_q.derivative(1).value(ti).ravel() for ti in t])
+        qdd = np.array([plan.joint_q.derivative(2).value(ti).ravel() for ti in t])
+        lim = plan.limits
+        raw = {
+            "joint_position": np.concatenate([q - lim.position_min, lim.position_max - q], 1),
+            "joint_velocity": np.concatenate([qd - lim.velocity_min, lim.velocity_max - qd], 1),
+            "joint_acceleration": np.concatenate(
+                [qdd - lim.acceleration_min, lim.acceleration_max - qdd], 1),
+        }
+    for kind, values in raw.items():
+        worst = float(-np.min(values))
+        margins[kind] = worst
+        if worst > 0:
+            idx = np.unravel_index(np.argmin(values), values.shape)
+            joint = ("1", "4", "6")[idx[1] % 3]
+            failures.append(f"{kind} limit of WAM joint {joint} exceeded by {worst:.3g} at "
+                            f"t = {t[idx[0]]:.3f} s")
+    return PlanValidation(
+        valid=not failures, failures=failures, final_error=error,
+        joint_limit_margin=margins, sticking_held=sticking_held,
+    )
