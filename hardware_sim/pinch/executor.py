@@ -41,7 +41,7 @@ from hardware_sim.common.vision import ESTIMATE_LAYOUT
 from hardware_sim.pinch.clearance import ClearanceChecker
 from hardware_sim.pinch.scenario import Scenario
 from hardware_sim.pinch.station import Station, build_station, planar_pose, write_replay
-from planning.pinch.executor import ExecutionResult
+from planning.pinch.executor import ExecutionResult, SlideFeedbackReport
 from planning.pinch.plan import DynamicRegraspPlan
 
 __all__ = ["StationExecutor", "VisionStaleError", "check_joint_limits"]
@@ -247,13 +247,34 @@ class StationExecutor:
         t_plan0 = t_begin + approach
         duration = joint_q.end_time() - joint_q.start_time()
         self.check_clearance(plan, reference, t_begin=t_begin, t_plan0=t_plan0)
-        self.station.controller.set_reference(reference)
+        feedback = self.station.feedback
+        if feedback is None:
+            self.station.controller.set_reference(reference)
+        else:
+            counters_before = feedback.counters(self.simulator.get_context())
+            feedback.set_plan(reference, r_f_B=plan.r_f_B, q_object=plan.q_object,
+                              t_plan0=t_plan0,
+                              slide=plan.sliding_interval, end=plan.total_time)
         t_end = t_plan0 + duration + config.settle_time
         completed = self._advance(t_end)
         self._command = reference.value(reference.end_time())[:, 0]
         result = self._result(plan, t_plan0=t_plan0, t_stop=self.time, approach=approach,
                               completed=completed, wall_start=wall_start,
                               sim_start=t_begin)
+        if feedback is not None:
+            context = self.simulator.get_context()
+            # The next approach starts from the command actually in force (plan + the
+            # correction still decaying).
+            self._command = self._command + feedback.correction(context)
+            after = feedback.counters(context)
+            result.feedback = SlideFeedbackReport(
+                ticks_active=after["ticks_active"] - counters_before["ticks_active"],
+                ticks_saturated=after["ticks_saturated"] - counters_before["ticks_saturated"],
+                ticks_stale=after["ticks_stale"] - counters_before["ticks_stale"],
+                fallbacks=after["fallbacks"] - counters_before["fallbacks"],
+                max_error_xy=after["max_error_xy"],
+                max_correction_xy=after["max_correction_xy"],
+                rate_hz=1.0 / feedback.period)
         self.results.append(result)
         return result
 

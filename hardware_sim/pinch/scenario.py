@@ -46,6 +46,7 @@ __all__ = [
     "HandPose",
     "InitialConditions",
     "Scenario",
+    "SlideFeedbackConfig",
     "TimeInterval",
     "VisionConfig",
     "VisualizationConfig",
@@ -302,6 +303,65 @@ class ExecutorConfig:
 
 
 @dataclasses.dataclass
+class SlideFeedbackConfig:
+    """Feedback during the slide (:mod:`hardware_sim.pinch.slide_feedback`), off by default.
+
+    At every control tick (``controller.period``, 500 Hz) during the planned sliding phase
+    and ``stop_time`` after it, the hand acceleration is corrected from the estimate of
+    r_f^B (CAF object pose, encoder hand pose): a friction-scale feed-forward
+    delta_hat q_o_ddot,plan(t), delta_hat fitted online to the object's deviation from
+    the plan (Eq. 4.16: while sliding the object's acceleration is the friction's, so a
+    friction k times the planner's makes it k q_o_ddot,plan), plus a PD on the r_f^B
+    error; mapped to WAM joints 1, 4, 6 and scaled down to the Table 4.1 limits. Outside
+    the window, or when the estimate is stale, the correction decays back to the plan.
+    """
+
+    # Put the feedback system in the station diagram and use it [-].
+    enabled: bool = False
+    # Natural frequency [rad/s] and damping ratio [-] of the PD law on each r_f^B axis.
+    natural_frequency: float = 25.0
+    damping_ratio: float = 0.8
+    # Time constant of the low-pass filter on the error's finite difference [s].
+    derivative_time_constant: float = 0.01
+    # Prior standard deviation of the friction scale error delta = mu / mu_plan - 1 of
+    # the online fit (its shrinkage toward 0) [-], and the bound on |delta_hat| [-].
+    friction_scale_prior_std: float = 0.3
+    max_friction_scale_error: float = 0.5
+    # Noise of the r_f^B estimate the fit assumes, per sample [m].
+    estimate_noise: float = 1e-3
+    # Length that makes the angle comparable with positions in the fit [m].
+    angle_length: float = 0.03
+    # The window extends this long past the planned end of the slide ("the stop") [s].
+    stop_time: float = 0.05
+    # Before the slide, the error's offset is averaged over this long [s].
+    lead_time: float = 0.03
+    # Natural frequency of the critically damped decay of the correction back to the
+    # plan outside the window (kept low so the grasp keeps sticking) [rad/s].
+    decay_frequency: float = 6.0
+    # An estimate older than this (or flagged stale by the filter) is not used [s].
+    max_estimate_age: float = 0.02
+    # Use the newest raw motion-capture sample (with the encoders' hand pose moved back
+    # to its time) instead of the CAF prediction: the CAF's quadratic fit lags the
+    # acceleration jumps at the slide's start and stop by millimetres [-].
+    use_raw_vision: bool = True
+    # Mean transport delay subtracted from a raw sample's arrival time [s] (Sec. 3.2.1).
+    vision_delay: float = 0.3e-3
+    # Also hold r_f^B with the PD in the sticking phases (before the slide: the start;
+    # after the slide window: what the slide reached), so a slip there (the true friction
+    # below what the plan's sticking needs) is fought [-].
+    hold_in_sticking: bool = False
+
+    def validate(self, path: str) -> None:
+        for name in ("natural_frequency", "damping_ratio", "derivative_time_constant",
+                     "friction_scale_prior_std", "max_friction_scale_error", "estimate_noise",
+                     "angle_length", "decay_frequency", "max_estimate_age"):
+            check_positive(f"{path}.{name}", getattr(self, name))
+        check_positive(f"{path}.stop_time", self.stop_time, allow_zero=True)
+        check_positive(f"{path}.lead_time", self.lead_time, allow_zero=True)
+        check_positive(f"{path}.vision_delay", self.vision_delay, allow_zero=True)
+
+
+@dataclasses.dataclass
 class VisualizationConfig:
     """Meshcat: live view and saved replay."""
 
@@ -350,6 +410,8 @@ class Scenario:
     filter: FilterConfig = dataclasses.field(default_factory=FilterConfig)
     # Plan execution.
     executor: ExecutorConfig = dataclasses.field(default_factory=ExecutorConfig)
+    # Feedback during the slide (off by default: open-loop plans, as in the thesis).
+    feedback: SlideFeedbackConfig = dataclasses.field(default_factory=SlideFeedbackConfig)
     # Meshcat.
     visualization: VisualizationConfig = dataclasses.field(
         default_factory=VisualizationConfig)
@@ -389,6 +451,7 @@ class Scenario:
         self.vision.validate("vision")
         self.filter.validate("filter")
         self.executor.validate("executor")
+        self.feedback.validate("feedback")
         self.visualization.validate("visualization")
 
 

@@ -87,6 +87,7 @@ from hardware_sim.common.models import (
 from hardware_sim.common.runtime import tune_allocator
 from hardware_sim.common.vision import CafEstimator, MotionCaptureSensor, TrackedBody, pose6
 from hardware_sim.pinch.scenario import Scenario
+from hardware_sim.pinch.slide_feedback import SlideFeedback
 
 __all__ = [
     "Station",
@@ -275,6 +276,9 @@ class Station:
     # Initial arm configuration (7) [rad] and initial object pose.
     initial_wam_positions: np.ndarray
     initial_object_pose: RigidTransform
+    # The slide feedback (the controller's reference) when scenario.feedback.enabled,
+    # else None; load a plan with ``feedback.set_plan(...)``.
+    feedback: SlideFeedback | None = None
 
     @property
     def hand_frame(self):
@@ -366,8 +370,10 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
         gravity=plant.gravity_field().gravity_vector())
     effort = np.array([plant.get_joint_actuator(i).effort_limit()
                        for i in plant.GetJointActuatorIndices(models.wam)])
+    feedback_on = scenario.feedback.enabled
     controller = add_wam_controller(builder, control_plant=control_plant,
-                                    config=scenario.controller, effort_limits=effort, q0=q0)
+                                    config=scenario.controller, effort_limits=effort, q0=q0,
+                                    reference_input=feedback_on)
     builder.Connect(plant.get_state_output_port(models.wam),
                     controller.diagram.GetInputPort("wam_state"))
     builder.Connect(controller.diagram.GetOutputPort("torque"),
@@ -386,6 +392,19 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
                                                config=scenario.filter, estimated=estimated))
     estimator.set_name("caf_estimator")
     builder.Connect(sensor.frames_output, estimator.frames_input)
+
+    # 4b. Optional slide feedback (the controller's reference, hardware_sim.pinch.slide_feedback).
+    feedback = None
+    if feedback_on:
+        feedback = builder.AddNamedSystem("slide_feedback", SlideFeedback(
+            arm=exact_arm3r(), config=scenario.feedback, period=scenario.controller.period,
+            q0=q0))
+        builder.Connect(plant.get_state_output_port(models.wam), feedback.wam_state_input)
+        builder.Connect(estimator.GetOutputPort("object.estimate"), feedback.estimate_input)
+        builder.Connect(feedback.GetOutputPort("state_desired"),
+                        controller.diagram.GetInputPort("state_desired"))
+        builder.Connect(feedback.GetOutputPort("acceleration_desired"),
+                        controller.diagram.GetInputPort("acceleration_desired"))
 
     # 5. Ground truth, loggers, visualisation.
     truth = builder.AddSystem(GroundTruth(object_index=int(object_body.index()),
@@ -431,6 +450,7 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
         models=models, controller=controller, sensor=sensor,
         estimator=estimator, ground_truth=truth, loggers=sinks, meshcat=meshcat,
         visualizer=visualizer, initial_wam_positions=q0, initial_object_pose=X_WB,
+        feedback=feedback,
     )
 
 

@@ -15,7 +15,36 @@ import numpy as np
 
 from planning.pinch.plan import DynamicRegraspPlan
 
-__all__ = ["ExecutionResult", "RegraspExecutor"]
+__all__ = ["ExecutionResult", "RegraspExecutor", "SlideFeedbackReport"]
+
+
+@dataclasses.dataclass
+class SlideFeedbackReport:
+    """What the feedback during the slide did in one execution (counts of control ticks)."""
+
+    # Ticks that used the r_f^B estimate (closed loop).
+    ticks_active: int
+    # Ticks whose correction a Table 4.1 rate limit clipped.
+    ticks_saturated: int
+    # Ticks in the feedback window without a usable estimate (stale, too old, missing):
+    # those ran the open-loop plan.
+    ticks_stale: int
+    # Switches from closed loop to the open-loop fallback inside the window.
+    fallbacks: int
+    # Largest r_f^B position error used and largest hand correction [m] (running
+    # maxima of the station's feedback system since it was built).
+    max_error_xy: float
+    max_correction_xy: float
+    # Rate of the feedback [Hz].
+    rate_hz: float
+
+    @property
+    def fell_back(self) -> bool:
+        """True when some of the window ran open loop for want of an estimate."""
+        return self.ticks_stale > 0
+
+    def summary(self) -> dict:
+        return {**dataclasses.asdict(self), "fell_back_to_open_loop": self.fell_back}
 
 
 @dataclasses.dataclass
@@ -45,6 +74,8 @@ class ExecutionResult:
     failure_time: float | None = None
     # Anything else an executor wants to report (figures, logs).
     extra: dict = dataclasses.field(default_factory=dict)
+    # The feedback during the slide, when the executor ran it (None: open loop).
+    feedback: SlideFeedbackReport | None = None
 
 
 @runtime_checkable

@@ -89,6 +89,22 @@ OneOfEverything:
     grasp_check_period: 0.01
     min_clearance: 0.004
     clearance_check_period: 0.02
+  feedback:
+    enabled: true
+    natural_frequency: 20.0
+    damping_ratio: 0.9
+    derivative_time_constant: 0.02
+    friction_scale_prior_std: 0.25
+    max_friction_scale_error: 0.4
+    estimate_noise: 2.0e-3
+    angle_length: 0.04
+    stop_time: 0.04
+    lead_time: 0.02
+    decay_frequency: 5.0
+    max_estimate_age: 0.03
+    use_raw_vision: false
+    vision_delay: 0.5e-3
+    hold_in_sticking: true
   visualization:
     meshcat: false
     replay_html: ""

@@ -1,0 +1,429 @@
+"""Feedback of r_f^B during the slide (thesis ch. 4 open topic 5): :class:`SlideFeedback`.
+
+The thesis executes each regrasp open loop and corrects only between regrasps
+(Sec. 4.7.2). This Drake ``LeafSystem`` sits between the joint reference and the WAM
+controller (it *is* the controller's reference, ``reference_input=True``) and, during
+the planned sliding phase and ``stop_time`` after it, corrects the hand motion from the
+500 Hz estimate of r_f^B toward the planned r_f^B(t).
+
+**Law.** While the object slides, its acceleration is the friction's (Eqs. 4.10, 4.16),
+fixed in magnitude and along the relative velocity; a friction k = mu / mu_plan times
+the planner's gives k q_o_ddot,plan(t), so the hand must do q_f_ddot,plan +
+(k - 1) q_o_ddot,plan for r_f^B to follow the plan (Eq. 4.17: the relative acceleration
+follows the hand's one for one while sliding). The law has two parts, in world axes:
+
+* **friction-scale feed-forward** delta_hat q_o_ddot,plan(t), with delta_hat the
+  least-squares fit (shrunk toward 0 with prior std ``friction_scale_prior_std``) of
+  e_w(t) - e_w(T1) + C(t) = delta D(t), where e_w is the r_f^B error in world axes, C the
+  hand correction applied so far (J dq) and D(t) = q_o,plan(t) - q_o,plan(T1) -
+  qdot_o,plan(T1) (t - T1) the planned object motion's double integral (the object's
+  deviation from the plan is delta D while sliding); the angle enters scaled by
+  ``angle_length``;
+* a **PD** on the body-frame error e = r_f^B,plan(t) - r_f^B,est(t) for the rest,
+  a^B = w^2 e + 2 zeta w de/dt (de/dt a first-order filtered finite difference),
+  dq_f_ddot = [R(theta_o) a^B_xy, a^B_theta] (Eqs. 4.18-4.20).
+
+The feed-forward acts in [T1, T1 + T2] (the planned slide), the PD until ``stop_time``
+after it; the sum is mapped to WAM joints 1, 4, 6 by the 3R Jacobian,
+u = J(q)^-1 (dq_f_ddot - Jdot dq_dot), and integrated into a joint correction
+(dq, dq_dot) added to the plan's reference (q_d, v_d, qdd_d) -- the computed-torque
+controller feeds qdd_d forward. Outside the window, and whenever the estimate is stale,
+the correction decays back to the open-loop plan (critically damped at
+``decay_frequency``, gentle enough for the grasp to keep sticking).
+
+**Limits.** The correction acceleration u is scaled down (its direction kept, so the
+hand correction keeps its task-space direction) until the *total* joint acceleration
+(plan + correction) is within the Table 4.1 limits and the total velocity at the next
+tick within the velocity limits; when the plan alone is beyond a limit the offending
+joints are clipped. Every tick that scales or clips is counted.
+
+**Rate and latency.** One periodic discrete update at ``controller.period`` (500 Hz).
+At tick t_k it reads the CAF estimate (computed at t_{k-1} for t_{k-1}; Drake updates
+all systems from the same pre-update state) with the hand pose from the encoders at
+t_{k-1} (kept in the state, so both are at the same time), and stores the correction
+valid at t_{k+1}; the controller samples it at t_{k+1} and the plant applies the torque
+from the next plant step. Budget: 2 ms (estimate tick) + 2 ms (this tick) + 1 ms (plant
+step) = 5 ms from the estimate's time to the torque, on top of the CAF's prediction
+error and the vision transport delay (0.3 ms mean) it compensates. Cost per tick:
+``drake-slide bench --only slide_feedback.tick``.
+
+**Stale estimate.** When the filter flags the estimate stale, or it is older than
+``max_estimate_age``, or not finite, the tick does not use it: the correction decays
+toward the open-loop plan, the tick is counted as stale and ``fallbacks`` counts the
+switches from closed to open loop; the executor reports them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_slide.params import ArmLimits
+from hardware_sim.common.controller import PLANAR_JOINT_INDICES, hold_trajectory
+from hardware_sim.common.vision import ESTIMATE_LAYOUT
+from hardware_sim.pinch.scenario import SlideFeedbackConfig
+from planning.pinch.arm3r import Arm3R
+
+__all__ = ["FEEDBACK_STATE", "SlideFeedback"]
+
+# Layout of the discrete state vector.
+FEEDBACK_STATE = {
+    "dq": slice(0, 3),  # joint correction (joints 1, 4, 6) valid at the next tick [rad]
+    "dqd": slice(3, 6),  # its rate [rad/s]
+    "u": slice(6, 9),  # correction acceleration of the last tick [rad/s^2]
+    "hand_prev": slice(9, 12),  # hand pose from the encoders at the last tick [m, m, rad]
+    "e_prev": slice(12, 15),  # r_f^B error at the last used estimate [m, m, rad]
+    "edot": slice(15, 18),  # filtered error rate [m/s, m/s, rad/s]
+    "have_prev": 18,  # 1 when hand_prev / e_prev are valid
+    "closed": 19,  # 1 when the last tick used the estimate (closed loop)
+    "ticks_active": 20,  # ticks that used the estimate
+    "ticks_saturated": 21,  # ticks whose correction a rate limit clipped
+    "ticks_stale": 22,  # ticks in the window without a usable estimate
+    "fallbacks": 23,  # switches from closed loop to open loop inside the window
+    "max_error_xy": 24,  # largest |e_xy| used [m]
+    "max_correction_xy": 25,  # largest |hand correction| (dq mapped by J) [m]
+    "e0": slice(26, 29),  # mean world-axes error before the slide (the fit's offset)
+    "n0": 29,  # samples in that mean
+    "fit_num": 30,  # sum of (e_w - e0 + C) . D
+    "fit_den": 31,  # sum of D . D
+    "delta": 32,  # delta_hat, the friction scale error of the feed-forward [-]
+    "t_last": 33,  # time of the last measurement used [s]
+    "r_ema": slice(34, 37),  # low-passed r_f^B estimate (time constant 10 ms)
+    "r_hold": slice(37, 40),  # r_f^B held in the sticking phases
+    "phase": 40,  # 0 before the slide, 1 slide window, 2 after it (r_hold latched)
+    "plan_id": 41,  # the plan the per-plan entries (phase ... delta) belong to
+    "n_hold": 42,  # samples averaged into r_hold before the slide
+}
+_STATE_SIZE = 43
+_HOLD_SAMPLES = 10  # r_hold before the slide: the mean of the first samples
+_PER_PLAN = ("e0", "n0", "fit_num", "fit_den", "delta", "phase", "n_hold", "closed")
+_EMA_TIME = 0.01
+_COUNTERS = ("ticks_active", "ticks_saturated", "ticks_stale", "fallbacks")
+
+
+def _wrap(angle: float) -> float:
+    return math.remainder(angle, 2.0 * math.pi)
+
+
+class SlideFeedback(LeafSystem):
+    """The 500 Hz slide feedback (module docstring); also the controller's reference.
+
+    Inputs ``wam_state`` (q, v of joints 1-7, 14) and ``object_estimate`` (the CAF's
+    ``object.estimate``, :data:`~hardware_sim.common.vision.ESTIMATE_LAYOUT`). Outputs
+    ``state_desired`` (q_d, v_d, 14) and ``acceleration_desired`` (qdd_d, 7): the joint
+    reference plus the correction. :meth:`set_plan` loads a reference and its slide.
+    """
+
+    def __init__(self, *, arm: Arm3R, config: SlideFeedbackConfig, period: float, q0,
+                 limits: ArmLimits | None = None):
+        super().__init__()
+        config.validate("feedback")
+        if not period > 0:
+            raise ValueError(f"period = {period} breaks 'period > 0'")
+        self.arm = arm
+        self.config = config
+        self.period = float(period)
+        self.limits = ArmLimits() if limits is None else limits
+        self._kp = config.natural_frequency ** 2
+        self._kd = 2.0 * config.damping_ratio * config.natural_frequency
+        self._alpha = self.period / (config.derivative_time_constant + self.period)
+        self._decay_kp = config.decay_frequency ** 2
+        self._decay_kd = 2.0 * config.decay_frequency
+        self._joints = list(PLANAR_JOINT_INDICES)
+        self._set_reference(hold_trajectory(q0))
+        self._r_plan = None  # planned r_f^B on the station clock, and its window
+        self._window = (math.inf, -math.inf)
+        self._slide_window = (math.inf, -math.inf)
+        self._plan_id = 0
+        self._slide = (math.inf, -math.inf)
+        self._object = None
+        self._prior = (config.estimate_noise / config.friction_scale_prior_std) ** 2
+        self._weights = np.array([1.0, 1.0, config.angle_length])
+        self.wam_state_input = self.DeclareVectorInputPort("wam_state", 14)
+        self.estimate_input = self.DeclareVectorInputPort("object_estimate", 18)
+        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(_STATE_SIZE)))
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._tick)
+        self.DeclareVectorOutputPort("state_desired", 14, self._state_desired,
+                                     prerequisites_of_calc={self.time_ticket(),
+                                                            self.xd_ticket()})
+        self.DeclareVectorOutputPort("acceleration_desired", 7, self._acceleration_desired,
+                                     prerequisites_of_calc={self.time_ticket(),
+                                                            self.xd_ticket()})
+
+    # ------------------------------------------------------------------ reference
+    def _set_reference(self, reference: PiecewisePolynomial) -> None:
+        if reference.rows() != 7 or reference.cols() != 1:
+            raise ValueError(f"reference has shape ({reference.rows()}, {reference.cols()}), "
+                             "expected (7, 1)")
+        self.reference = reference
+        self._reference_dot = reference.derivative(1)
+        self._reference_ddot = reference.derivative(2)
+        self._t_end = reference.end_time()
+
+    def set_plan(self, reference: PiecewisePolynomial, *, r_f_B: PiecewisePolynomial | None,
+                 q_object: PiecewisePolynomial | None = None, t_plan0: float = 0.0,
+                 slide: tuple[float, float] = (0.0, 0.0), end: float | None = None) -> None:
+        """Track ``reference`` (7 rows, station clock) and correct toward ``r_f_B`` (3 rows,
+        the plan's clock starting at ``t_plan0`` on the station clock) during the plan's
+        sliding interval ``slide`` = (T1, T1 + T2) [s] (plan clock), widened by the
+        configured lead and stop times; ``q_object`` (the plan's object motion) enables
+        the friction-scale feed-forward. With ``hold_in_sticking`` the feedback also holds
+        r_f^B in the sticking phases from the plan's start to ``end`` (plan clock, default
+        the slide window's end). ``r_f_B=None``: no feedback (plain reference)."""
+        self._set_reference(reference)
+        self._plan_id += 1
+        if r_f_B is None:
+            self._r_plan, self._window = None, (math.inf, -math.inf)
+            return
+        if r_f_B.rows() != 3 or r_f_B.cols() != 1:
+            raise ValueError(f"r_f_B has shape ({r_f_B.rows()}, {r_f_B.cols()}), expected (3, 1)")
+        end_time = end
+        start, end = float(slide[0]), float(slide[1])
+        if not end >= start:
+            raise ValueError(f"slide = {slide} breaks 'end >= start'")
+        self._r_plan = (r_f_B, float(t_plan0) - r_f_B.start_time())
+        self._slide_window = (t_plan0 + start - self.config.lead_time,
+                              t_plan0 + end + self.config.stop_time)
+        self._window = self._slide_window
+        if self.config.hold_in_sticking:
+            self._window = (float(t_plan0), max(self._slide_window[1], t_plan0 + (
+                end if end_time is None else float(end_time))))
+        self._slide = (t_plan0 + start, t_plan0 + end)
+        if q_object is None:
+            self._object = None
+        else:
+            shift = float(t_plan0) - q_object.start_time()
+            q_dot = q_object.derivative(1)
+            t1 = start + q_object.start_time()
+            self._object = (q_object, q_object.derivative(2), shift,
+                            q_object.value(t1)[:, 0], q_dot.value(t1)[:, 0], t_plan0 + start)
+
+    def _ref(self, trajectory, t: float) -> np.ndarray:
+        return trajectory.value(min(t, self._t_end))[:, 0]
+
+    # ------------------------------------------------------------------ outputs
+    def _state_desired(self, context, output) -> None:
+        t = context.get_time()
+        x = context.get_discrete_state(self._state).value()
+        q = self._ref(self.reference, t)
+        v = self._ref(self._reference_dot, t) if t < self._t_end else np.zeros(7)
+        q[self._joints] += x[FEEDBACK_STATE["dq"]]
+        v[self._joints] += x[FEEDBACK_STATE["dqd"]]
+        output.SetFromVector(np.concatenate([q, v]))
+
+    def _acceleration_desired(self, context, output) -> None:
+        t = context.get_time()
+        x = context.get_discrete_state(self._state).value()
+        a = self._ref(self._reference_ddot, t) if t < self._t_end else np.zeros(7)
+        a[self._joints] += x[FEEDBACK_STATE["u"]]
+        output.SetFromVector(a)
+
+    def correction(self, context) -> np.ndarray:
+        """The current joint correction, a 7-vector (zeros off joints 1, 4, 6) [rad], from
+        the root (diagram) context."""
+        x = self.GetMyContextFromRoot(context).get_discrete_state(self._state).value()
+        out = np.zeros(7)
+        out[self._joints] = x[FEEDBACK_STATE["dq"]]
+        return out
+
+    def counters(self, context) -> dict:
+        """The tick counters and extremes so far (see FEEDBACK_STATE), root context."""
+        x = self.GetMyContextFromRoot(context).get_discrete_state(self._state).value()
+        out = {k: int(x[FEEDBACK_STATE[k]]) for k in _COUNTERS}
+        out["max_error_xy"] = float(x[FEEDBACK_STATE["max_error_xy"]])
+        out["max_correction_xy"] = float(x[FEEDBACK_STATE["max_correction_xy"]])
+        out["friction_scale_error"] = float(x[FEEDBACK_STATE["delta"]])
+        return out
+
+    # ------------------------------------------------------------------ the tick
+    def _tick(self, context, discrete_state) -> None:
+        x = context.get_discrete_state(self._state).value()
+        new = self.step(context.get_time(), x, self.wam_state_input.Eval(context),
+                        self.estimate_input.Eval(context))
+        discrete_state.get_mutable_vector(self._state).SetFromVector(new)
+
+    def _measurement(self, t, x, estimate, hand_now, hand_rate):
+        """(time, object pose [x, y, yaw], hand pose at that time, fresh) of the newest
+        usable measurement: the raw motion-capture sample (``use_raw_vision``; its time is
+        the arrival time minus the mean transport delay, the hand moved back to it with
+        the encoder velocity) or the CAF prediction at its tick (hand at that tick)."""
+        cfg = self.config
+        if cfg.use_raw_vision:
+            t_meas = float(estimate[ESTIMATE_LAYOUT["raw_t_arrival"]]) - cfg.vision_delay
+            raw = estimate[ESTIMATE_LAYOUT["raw_pose"]]
+            pose = np.array([raw[0], raw[1], raw[5]])
+            age = t - t_meas
+            hand = hand_now - hand_rate * age
+            fresh = math.isfinite(age) and 0.0 <= age + cfg.vision_delay and \
+                age <= cfg.max_estimate_age
+        else:
+            t_meas = float(estimate[ESTIMATE_LAYOUT["t_query"]])
+            caf = estimate[ESTIMATE_LAYOUT["pose"]]
+            pose = np.array([caf[0], caf[1], caf[5]])
+            age = float(estimate[ESTIMATE_LAYOUT["age"]])
+            fresh = (estimate[ESTIMATE_LAYOUT["stale"]] < 0.5 and math.isfinite(age)
+                     and age <= cfg.max_estimate_age)
+            # Drake runs the filter's (unrestricted) update before this (discrete) one at
+            # the same tick, so the estimate is normally for t itself.
+            if abs(t_meas - t) < 1e-9:
+                hand = hand_now
+            elif abs(t_meas - (t - self.period)) < 1e-9 and x[FEEDBACK_STATE["have_prev"]] > 0.5:
+                hand = x[FEEDBACK_STATE["hand_prev"]]
+            else:
+                hand = None
+        fresh = bool(fresh and hand is not None and np.all(np.isfinite(pose)))
+        return t_meas, pose, hand, fresh
+
+    def step(self, t: float, x: np.ndarray, wam_state: np.ndarray,
+             estimate: np.ndarray) -> np.ndarray:
+        """One tick at time ``t``: the new state from the state ``x``, the encoders and the
+        filter's estimate (a pure function of its arguments; the update calls it)."""
+        cfg = self.config
+        dt = self.period
+        x = np.array(x, dtype=float)
+        wam_state = np.asarray(wam_state, float)
+        q146 = wam_state[self._joints]
+        qd146 = wam_state[[7 + j for j in self._joints]]
+        hand_now = np.asarray(self.arm.forward_kinematics(q146), float)
+        if x[FEEDBACK_STATE["plan_id"]] != self._plan_id:
+            for key in _PER_PLAN:
+                x[FEEDBACK_STATE[key]] = 0.0
+            x[FEEDBACK_STATE["plan_id"]] = self._plan_id
+        dq, dqd = x[FEEDBACK_STATE["dq"]].copy(), x[FEEDBACK_STATE["dqd"]].copy()
+        in_window = self._r_plan is not None and self._window[0] <= t <= self._window[1]
+        usable = False
+        if in_window:
+            jac = self.arm.jacobian(q146)
+            t_meas, pose, hand, usable = self._measurement(t, x, estimate, hand_now,
+                                                           jac @ qd146)
+        if usable:
+            closed = x[FEEDBACK_STATE["closed"]] > 0.5
+            new_sample = not closed or t_meas != x[FEEDBACK_STATE["t_last"]]
+            c, s = math.cos(pose[2]), math.sin(pose[2])
+            in_slide = self._slide_window[0] <= t_meas <= self._slide_window[1]
+            phase = x[FEEDBACK_STATE["phase"]]
+            if not in_slide and t_meas > self._slide_window[1] and phase < 1.5:
+                # Leaving the slide window: hold what was reached (a remaining error
+                # cannot be removed while the grasp sticks; chasing it winds up).
+                x[FEEDBACK_STATE["r_hold"]] = x[FEEDBACK_STATE["r_ema"]]
+                x[FEEDBACK_STATE["phase"]] = phase = 2.0
+            elif in_slide:
+                x[FEEDBACK_STATE["phase"]] = phase = 1.0
+            if new_sample:
+                dx, dy = hand[0] - pose[0], hand[1] - pose[1]
+                r_est = np.array([c * dx + s * dy, -s * dx + c * dy, hand[2] - pose[2]])
+                if closed:
+                    tau = max(t_meas - x[FEEDBACK_STATE["t_last"]], 0.0)
+                    beta = tau / (_EMA_TIME + tau)
+                    r_ema = x[FEEDBACK_STATE["r_ema"]]
+                    r_ema[:2] += beta * (r_est[:2] - r_ema[:2])
+                    r_ema[2] += beta * _wrap(r_est[2] - r_ema[2])
+                    x[FEEDBACK_STATE["r_ema"]] = r_ema
+                else:
+                    x[FEEDBACK_STATE["r_ema"]] = r_est
+                n_hold = x[FEEDBACK_STATE["n_hold"]]
+                if phase < 0.5 and n_hold < _HOLD_SAMPLES:
+                    held = x[FEEDBACK_STATE["r_hold"]] if n_hold else r_est
+                    x[FEEDBACK_STATE["r_hold"]] = (n_hold * held + r_est) / (n_hold + 1)
+                    x[FEEDBACK_STATE["n_hold"]] = n_hold + 1
+                traj, shift = self._r_plan
+                r_plan = traj.value(t_meas - shift)[:, 0]
+                e_plan = r_plan - r_est
+                e_plan[2] = _wrap(e_plan[2])
+                e = e_plan if in_slide else x[FEEDBACK_STATE["r_hold"]] - r_est
+                e[2] = _wrap(e[2])
+                if closed and t_meas > x[FEEDBACK_STATE["t_last"]]:
+                    tau = t_meas - x[FEEDBACK_STATE["t_last"]]
+                    rate = (e - x[FEEDBACK_STATE["e_prev"]]) / tau
+                    alpha = tau / (cfg.derivative_time_constant + tau)
+                    x[FEEDBACK_STATE["edot"]] += alpha * (rate - x[FEEDBACK_STATE["edot"]])
+                elif not closed:
+                    x[FEEDBACK_STATE["edot"]] = 0.0
+                x[FEEDBACK_STATE["e_prev"]] = e
+                x[FEEDBACK_STATE["t_last"]] = t_meas
+                if t_meas < self._slide[0]:
+                    # Before the slide: average the plan error's offset (the fit's origin).
+                    n0 = x[FEEDBACK_STATE["n0"]]
+                    e_w0 = np.array([c * e_plan[0] - s * e_plan[1],
+                                     s * e_plan[0] + c * e_plan[1], e_plan[2]])
+                    x[FEEDBACK_STATE["e0"]] = (n0 * x[FEEDBACK_STATE["e0"]] + e_w0) / (n0 + 1)
+                    x[FEEDBACK_STATE["n0"]] = n0 + 1
+            e = x[FEEDBACK_STATE["e_prev"]].copy()
+            edot = x[FEEDBACK_STATE["edot"]].copy()
+            e_world = np.array([c * e[0] - s * e[1], s * e[0] + c * e[1], e[2]])
+            pre_slide = t_meas < self._slide[0]
+            if pre_slide and not cfg.hold_in_sticking:
+                a_world = np.zeros(3)
+            else:
+                a_body = self._kp * e + self._kd * edot
+                a_world = np.array([c * a_body[0] - s * a_body[1],
+                                    s * a_body[0] + c * a_body[1], a_body[2]])
+                if (not pre_slide and t_meas <= self._slide[1]
+                        and self._object is not None):
+                    q_o, q_o_ddot, o_shift, q_o1, v_o1, t1 = self._object
+                    if new_sample:
+                        d = q_o.value(t_meas - o_shift)[:, 0] - q_o1 - v_o1 * (t_meas - t1)
+                        z = e_world - x[FEEDBACK_STATE["e0"]] + jac @ dq
+                        w = self._weights
+                        x[FEEDBACK_STATE["fit_num"]] += float((w * z) @ (w * d))
+                        x[FEEDBACK_STATE["fit_den"]] += float((w * d) @ (w * d))
+                        bound = cfg.max_friction_scale_error
+                        delta = x[FEEDBACK_STATE["fit_num"]] / (
+                            x[FEEDBACK_STATE["fit_den"]] + self._prior)
+                        x[FEEDBACK_STATE["delta"]] = min(max(delta, -bound), bound)
+                    a_world = a_world + x[FEEDBACK_STATE["delta"]] * \
+                        q_o_ddot.value(min(t + dt, self._slide[1]) - o_shift)[:, 0]
+                x[FEEDBACK_STATE["ticks_active"]] += 1
+                x[FEEDBACK_STATE["max_error_xy"]] = max(x[FEEDBACK_STATE["max_error_xy"]],
+                                                        math.hypot(e[0], e[1]))
+            u = np.linalg.solve(jac, a_world - self.arm.jacobian_dot(q146, qd146) @ dqd)
+        else:
+            if in_window:
+                x[FEEDBACK_STATE["ticks_stale"]] += 1
+                if x[FEEDBACK_STATE["closed"]] > 0.5:
+                    x[FEEDBACK_STATE["fallbacks"]] += 1
+            u = -self._decay_kp * dq - self._decay_kd * dqd
+        # Table 4.1: total acceleration and (next tick's) total velocity within limits.
+        t_next = t + dt
+        a_ref = self._ref(self._reference_ddot, t_next)[self._joints] if t_next < self._t_end \
+            else np.zeros(3)
+        v_ref = self._ref(self._reference_dot, t_next)[self._joints] if t_next < self._t_end \
+            else np.zeros(3)
+        lim = self.limits
+        a_low = lim.acceleration_min - a_ref
+        a_high = lim.acceleration_max - a_ref
+        low = np.maximum(a_low, (lim.velocity_min - v_ref - dqd) / dt)
+        high = np.minimum(a_high, (lim.velocity_max - v_ref - dqd) / dt)
+        # Where the two limits conflict (the velocity is already beyond its limit), keep
+        # the acceleration limit and brake as hard as it allows.
+        conflict = low > high
+        low = np.where(conflict, np.clip(low, a_low, a_high), low)
+        high = np.where(conflict, low, high)
+        # Largest scale in [0, 1] keeping low <= scale u <= high (0 is inside unless the
+        # plan itself is beyond a limit, then those joints are clipped).
+        scale = 1.0
+        for ui, lo_i, hi_i in zip(u, low, high):
+            if ui > hi_i and hi_i >= 0.0:
+                scale = min(scale, hi_i / ui)
+            elif ui < lo_i and lo_i <= 0.0:
+                scale = min(scale, lo_i / ui)
+        clipped = np.minimum(np.maximum(scale * u, low), high)
+        if np.any(np.abs(clipped - u) > 1e-12):
+            x[FEEDBACK_STATE["ticks_saturated"]] += 1
+        u = clipped
+        dq = dq + dqd * dt + 0.5 * u * dt * dt
+        dqd = dqd + u * dt
+        x[FEEDBACK_STATE["dq"]] = dq
+        x[FEEDBACK_STATE["dqd"]] = dqd
+        x[FEEDBACK_STATE["u"]] = u
+        x[FEEDBACK_STATE["hand_prev"]] = hand_now
+        x[FEEDBACK_STATE["have_prev"]] = 1.0
+        x[FEEDBACK_STATE["closed"]] = 1.0 if usable else 0.0
+        if in_window:
+            shift = self.arm.jacobian(q146) @ dq
+            x[FEEDBACK_STATE["max_correction_xy"]] = max(
+                x[FEEDBACK_STATE["max_correction_xy"]], math.hypot(shift[0], shift[1]))
+        return x
