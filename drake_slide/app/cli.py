@@ -17,6 +17,8 @@ import sys
 SUBCOMMANDS = (
     ("regrasp", "drake_slide.app.commands.regrasp",
      "main job: plan and execute the thesis' pinch regrasp on the simulated ERIN station"),
+    ("loop-compare", "drake_slide.app.commands.loop_compare",
+     "loop modes (open, estimate, feedback, both) over true frictions on the station"),
     ("trials", "drake_slide.app.commands.trials",
      "repeatability: seeded three-iteration regrasp trials on the station, in parallel"),
     ("plan", "drake_slide.app.commands.plan",

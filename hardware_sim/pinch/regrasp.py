@@ -27,6 +27,7 @@ that still comes within ``executor.min_clearance``.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import time
@@ -43,6 +44,7 @@ from planning.pinch.iterate import IterationReport, iterate_regrasp, pose_error
 from planning.pinch.problems import THESIS_GOAL
 
 __all__ = [
+    "LOOP_MODES",
     "FEW_MM",
     "FEW_DEG",
     "STATION_ELBOW_BANDS",
@@ -63,6 +65,27 @@ STATION_ELBOW_BANDS = (1.2, 1.0)
 # (Sec. 4.7.3), read as: every position axis within 5 mm and the angle within 5 deg.
 FEW_MM = 5.0
 FEW_DEG = 5.0
+# Loop modes of run_regrasp: the thesis' open-loop regrasps, + friction estimation
+# between regrasps (planning.pinch.friction_estimate), + feedback during the slide
+# (hardware_sim.pinch.slide_feedback), or both.
+LOOP_MODES = ("open", "estimate", "feedback", "both")
+
+
+def station_friction_estimator(result, plan, params):
+    """The friction estimate of one station execution (encoders + vision only)."""
+    from planning.pinch.friction_estimate import estimate_friction, observation_from_execution
+
+    return estimate_friction(observation_from_execution(result, plan), params=params)
+
+
+def scenario_for_loop(scenario: Scenario, loop: str) -> Scenario:
+    """``scenario`` with the slide feedback switched on for the feedback loops."""
+    if loop not in LOOP_MODES:
+        raise ValueError(f"loop = {loop!r} is not one of {list(LOOP_MODES)}")
+    if loop in ("feedback", "both") and not scenario.feedback.enabled:
+        scenario = copy.deepcopy(scenario)
+        scenario.feedback.enabled = True
+    return scenario
 
 
 def station_arm(min_elbow_angle: float = STATION_ELBOW_BANDS[0]) -> Arm3R:
@@ -148,21 +171,26 @@ class RegraspRun:
     # Wall seconds: building the station, and the whole iterative loop.
     build_time: float
     loop_time: float
+    # The loop mode (LOOP_MODES).
+    loop: str = "open"
 
 
 def run_regrasp(*, scenario: Scenario, iterations: int = 3, r_goal=THESIS_GOAL,
                 meshcat: Meshcat | None = None, planner_kwargs: dict | None = None,
-                progress=None) -> RegraspRun:
+                progress=None, loop: str = "open") -> RegraspRun:
     """Plan and execute ``iterations`` regrasps from the scenario's grasp to ``r_goal``.
 
     Plans come from a :class:`StationPlanner` (``planner_kwargs`` go on to
     ``plan_dynamic_regrasp``, e.g. ``config=``). ``progress(message)`` receives a line
-    per planning and execution step. Raises ``ValueError`` for bad input (including a
-    plan the executor refuses).
+    per planning and execution step. ``loop`` (:data:`LOOP_MODES`) adds friction
+    estimation between the regrasps ("estimate"), feedback during each slide
+    ("feedback"), or both; "open" is the thesis' loop. Raises ``ValueError`` for bad input
+    (including a plan the executor refuses).
     """
     if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
         raise ValueError(f"iterations = {iterations!r} breaks 'an integer >= 1'")
     r_goal = np.asarray(r_goal, float)
+    scenario = scenario_for_loop(scenario, loop)
     start = time.perf_counter()
     executor = StationExecutor(scenario=scenario, meshcat=meshcat)
     station_planner = StationPlanner.for_executor(executor)
@@ -192,11 +220,13 @@ def run_regrasp(*, scenario: Scenario, iterations: int = 3, r_goal=THESIS_GOAL,
                  f"iteration {k}: experiment failed: {e.reason}")
 
     start = time.perf_counter()
+    estimator = station_friction_estimator if loop in ("estimate", "both") else None
     report = iterate_regrasp(executor, r_goal, iterations=iterations, planner=planner,
-                             planner_kwargs=planner_kwargs, progress=after)
+                             planner_kwargs=planner_kwargs, progress=after,
+                             estimator=estimator)
     return RegraspRun(scenario=scenario, r_goal=r_goal, iterations=iterations, report=report,
                       executor=executor, planner=station_planner,
-                      build_time=build_time, loop_time=time.perf_counter() - start)
+                      build_time=build_time, loop_time=time.perf_counter() - start, loop=loop)
 
 
 def _fmt(values) -> str:
@@ -249,7 +279,7 @@ def summarise(run: RegraspRun) -> dict:
         abs(final[0]) <= FEW_MM and abs(final[1]) <= FEW_MM and abs(final[2]) <= FEW_DEG)
     planning = [r.planning_time for r in run.report.records]
     sim = [r.execution.sim_time for r in run.report.records if r.execution is not None]
-    return {
+    out = {
         "job": "regrasp",
         "completed": failed is None,
         "failure": failed,
@@ -281,6 +311,12 @@ def summarise(run: RegraspRun) -> dict:
             "sim_total": float(np.sum(sim)),
         },
     }
+    if run.loop != "open":  # the open loop's summary stays as it was
+        out["loop"] = run.loop
+        out["timing_s"]["estimation_total"] = float(sum(
+            r.friction_estimate.wall_time for r in run.report.records
+            if r.friction_estimate is not None))
+    return out
 
 
 def _planner_mu() -> float:
@@ -310,6 +346,23 @@ def format_table(summary: dict) -> str:
             f"{cells(row.get('error_after_measured_mm_mm_deg'))}  "
             f"{row['planning_time_s']:6.2f}  {'-' if sim is None else f'{sim:6.2f}':>6}  "
             f"{'-' if wall is None else f'{wall:6.2f}':>6}")
+    if summary.get("loop"):
+        lines.append(f"loop: {summary['loop']}")
+        for row in summary["iterations"]:
+            parts = []
+            if row.get("planned_mu") is not None:
+                parts.append(f"planned with mu {row['planned_mu']:.4f}")
+            est = row.get("friction_estimate")
+            if est is not None:
+                parts.append(f"estimated mu {est['mu']:.4f} +- {est['sigma_mu']:.4f}" if
+                             est["identifiable"] else f"mu not used ({est['reason']})")
+            fb = row.get("feedback")
+            if fb is not None:
+                parts.append(f"feedback {fb['ticks_active']} ticks at {fb['rate_hz']:.0f} Hz, "
+                             f"{fb['ticks_saturated']} saturated, {fb['ticks_stale']} stale"
+                             + (" (fell back to open loop)" if fb["fell_back_to_open_loop"]
+                                else ""))
+            lines.append(f"{row['iteration']:>4}  " + "; ".join(parts))
     final = summary["final_error_true_mm_mm_deg"]
     if final is not None:
         verdict = summary["thesis_comparison"]["within"]

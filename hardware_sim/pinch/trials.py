@@ -46,11 +46,12 @@ def _mm_deg(e):
 
 
 def run_trial(index: int, r_init, *, seed: int, iterations: int = 3,
-              scenario_name: str = "Default", scenario_text: str = "{}") -> dict:
+              scenario_name: str = "Default", scenario_text: str = "{}",
+              loop: str = "open") -> dict:
     """One trial: station from the scenario with the object at ``r_init`` [m, m, rad],
     ``iterations`` plan-and-execute iterations to the thesis goal. Returns JSON-ready
     numbers; a failed experiment or a refused plan is reported (``completed`` False,
-    ``failure``), not raised."""
+    ``failure``), not raised. ``loop``: see :data:`hardware_sim.pinch.regrasp.LOOP_MODES`."""
     from hardware_sim.pinch.regrasp import run_regrasp, summarise
     from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
 
@@ -65,7 +66,7 @@ def run_trial(index: int, r_init, *, seed: int, iterations: int = 3,
     out = {"trial": int(index), "random_seed": scenario.random_seed,
            "r_init_mm_mm_deg": _mm_deg(r_init)}
     try:
-        run = run_regrasp(scenario=scenario, iterations=iterations)
+        run = run_regrasp(scenario=scenario, iterations=iterations, loop=loop)
     except ValueError as error:  # a plan refused by the executor, an invalid placement
         out.update(completed=False, failure=str(error), iterations=[],
                    wall_time_s=time.perf_counter() - start,
@@ -85,6 +86,8 @@ def run_trial(index: int, r_init, *, seed: int, iterations: int = 3,
             "sim_time_s": row["sim_time_s"],
             "wall_time_s": row["wall_time_s"],
             "hand_tracking_mean_abs_mm_mm_deg": row.get("hand_tracking_mean_abs_mm_mm_deg"),
+            **{key: row[key] for key in ("planned_mu", "friction_estimate", "feedback")
+               if key in row},
         } for row in summary["iterations"]],
         final_error_true_mm_mm_deg=summary["final_error_true_mm_mm_deg"],
         within_few_mm_few_deg=summary["thesis_comparison"]["within"],
@@ -102,7 +105,7 @@ def _pool_context():
 
 def run_trials(n: int = 10, *, iterations: int = 3, workers: int = 2, seed: int = 0,
                scenario_name: str = "Default", scenario_text: str = "{}",
-               progress=None) -> list[dict]:
+               progress=None, loop: str = "open") -> list[dict]:
     """Run ``n`` seeded trials (see the module notes); ``progress(done, n, trial)`` is
     called as each finishes. Returns the trials in index order."""
     from hardware_sim.pinch.scenario import load_scenario
@@ -116,6 +119,12 @@ def run_trials(n: int = 10, *, iterations: int = 3, workers: int = 2, seed: int 
     starts = trial_initial_grasps(n, seed=seed)
     kwargs = dict(seed=seed, iterations=iterations, scenario_name=scenario_name,
                   scenario_text=scenario_text)
+    if loop != "open":  # the open loop's calls stay as they were
+        from hardware_sim.pinch.regrasp import LOOP_MODES
+
+        if loop not in LOOP_MODES:
+            raise ValueError(f"loop = {loop!r} is not one of {list(LOOP_MODES)}")
+        kwargs["loop"] = loop
     results: dict[int, dict] = {}
 
     def done(trial):

@@ -139,7 +139,7 @@ class FrictionEstimatorConfig:
     relative_step: float = 0.05
     # Stop when the Gauss-Newton step is below this (relative), or after max_replays.
     tolerance: float = 2e-3
-    max_replays: int = 7
+    max_replays: int = 5
     # Shortest observed slide that can determine mu: position [m] or angle [rad].
     min_slide: tuple = (1.5e-3, math.radians(1.0))
     # An estimate with sigma_mu / mu above this is not identifiable [-].
@@ -152,8 +152,8 @@ class FrictionEstimatorConfig:
     # tracking error, drops the 2 ms torque-loop jitter the rigid model over-reacts to).
     knot_dt: float = 0.01
     # Integration tolerances of the replays (looser than the planner's validation).
-    rtol: float = 1e-8
-    atol: float = 1e-11
+    rtol: float = 1e-7
+    atol: float = 1e-10
     # Also fit a scale of the limit surface's moment constant c to the rotation.
     fit_torsion: bool = False
     torsion_bounds: tuple = (0.3, 3.0)
@@ -309,7 +309,7 @@ def estimate_friction(observation: SlideObservation, *, params: PinchGraspParams
     def replay(mu: float, torsion: float = 1.0) -> np.ndarray | None:
         p = params if torsion == 1.0 else dataclasses.replace(
             params, moment_constant=params.moment_constant * torsion)
-        sim = simulate_pinch(hand, r_start, p, mu=mu, settle_time=0.2, rtol=config.rtol,
+        sim = simulate_pinch(hand, r_start, p, mu=mu, settle_time=0.1, rtol=config.rtol,
                              atol=config.atol, onset_hold_speed=1e-4)
         final = np.asarray(sim.final_r_f_B, float).copy() if sim.success else None
         if final is not None:

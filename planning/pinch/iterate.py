@@ -56,6 +56,10 @@ class IterationRecord:
     r_end_measured: np.ndarray | None
     r_end_true: np.ndarray | None
     plan: DynamicRegraspPlan | None = None
+    # Friction estimated from this execution (``iterate_regrasp(estimator=...)``), and
+    # the friction the plan was made with [-].
+    friction_estimate: object | None = None
+    planned_mu: float | None = None
 
     def error_before(self, r_goal) -> np.ndarray:
         ref = self.r_start_true if self.r_start_true is not None else self.r_start_measured
@@ -101,6 +105,14 @@ class IterationReport:
                 "sim_time_s": None if rec.execution is None else rec.execution.sim_time,
                 "wall_time_s": None if rec.execution is None else rec.execution.wall_time,
             })
+            # Only the loops that estimate or feed back report these (the open loop's rows
+            # stay as they were).
+            if rec.planned_mu is not None:
+                rows[-1]["planned_mu"] = rec.planned_mu
+            if rec.friction_estimate is not None:
+                rows[-1]["friction_estimate"] = rec.friction_estimate.summary()
+            if rec.execution is not None and rec.execution.feedback is not None:
+                rows[-1]["feedback"] = rec.execution.feedback.summary()
         final = self.final_error
         return {
             "r_goal_m_m_deg": _m_deg(self.r_goal),
@@ -108,6 +120,22 @@ class IterationReport:
             "final_error_mm_mm_deg": None if final is None else _mm_deg(final),
             "iterations": rows,
         }
+
+
+def _combined_params(params: PinchGraspParams, estimates: list) -> PinchGraspParams:
+    """``params`` with mu the inverse-variance mean of the identifiable estimates (and the
+    newest identifiable torsion correction); ``params`` when there is none."""
+    usable = [e for e in estimates if e is not None and e.identifiable
+              and math.isfinite(e.sigma_mu) and e.sigma_mu > 0]
+    if not usable:
+        return params
+    weights = np.array([1.0 / e.sigma_mu ** 2 for e in usable])
+    mu = float(np.sum(weights * np.array([e.mu for e in usable])) / np.sum(weights))
+    changes = {"mu": mu}
+    torsion = [e for e in usable if e.torsion_identifiable and e.torsion_scale is not None]
+    if torsion:
+        changes["moment_constant"] = float(params.moment_constant * torsion[-1].torsion_scale)
+    return dataclasses.replace(params, **changes)
 
 
 def _mm_deg(e) -> list:
@@ -127,6 +155,7 @@ def iterate_regrasp(
     planner_kwargs: dict | None = None,
     stop_tolerance: tuple = (2e-4, math.radians(0.05)),
     progress=None,
+    estimator=None,
 ) -> IterationReport:
     """Measure, replan to ``r_goal`` and execute, ``iterations`` times (Sec. 4.7.2).
 
@@ -134,6 +163,13 @@ def iterate_regrasp(
     :func:`planning.pinch.regrasp_program.plan_dynamic_regrasp`. The loop stops early when
     the measured grasp is within ``stop_tolerance`` of the goal (nothing left to plan),
     when planning fails (the record says why) or when an execution fails.
+
+    With ``estimator(result, plan, params) -> FrictionEstimate``
+    (:func:`planning.pinch.friction_estimate.estimate_friction` on the observation) the
+    friction is estimated after every execution and the next plan is made with the
+    inverse-variance mean of the identifiable estimates so far
+    (:func:`_combined_params`; the prior ``planner_kwargs["params"]`` until one is);
+    when no plan exists with the estimate the prior is used again (said in the reason).
     """
     if not isinstance(executor, RegraspExecutor):
         raise ValueError(f"executor = {executor!r} does not implement RegraspExecutor")
@@ -143,7 +179,11 @@ def iterate_regrasp(
     if planner is None:
         from planning.pinch.regrasp_program import plan_dynamic_regrasp as planner
     planner_kwargs = dict(planner_kwargs or {})
+    base_params = planner_kwargs.get("params")
+    if estimator is not None and base_params is None:
+        base_params = PinchGraspParams()
     records = []
+    estimates = []
     stopped = f"completed {iterations} iterations"
     for k in range(iterations):
         r_meas = np.asarray(executor.measure_relative_pose(), float)
@@ -152,13 +192,22 @@ def iterate_regrasp(
         if math.hypot(err[0], err[1]) < stop_tolerance[0] and abs(err[2]) < stop_tolerance[1]:
             stopped = f"measured grasp within tolerance of the goal before iteration {k}"
             break
+        kwargs = dict(planner_kwargs)
+        if estimator is not None:
+            kwargs["params"] = _combined_params(base_params, estimates)
         start = time.perf_counter()
         try:
-            plan = planner(r_meas, r_goal, **planner_kwargs)
+            plan = planner(r_meas, r_goal, **kwargs)
+            if estimator is not None and not plan.success and estimates:
+                # The estimate asks for a plan the limits do not allow: plan with the prior.
+                kwargs["params"] = base_params
+                plan = planner(r_meas, r_goal, **kwargs)
+                plan.reason += "; planned with the prior friction (none with the estimate)"
         except ValueError as error:  # e.g. a measured grasp beyond gamma_max
             plan = None
             reason = str(error)
         planning_time = time.perf_counter() - start
+        planned_mu = float(kwargs["params"].mu) if kwargs.get("params") is not None else None
         if plan is None or not plan.success:
             reason = reason if plan is None else plan.reason
             records.append(IterationRecord(k, r_meas, r_true, False, reason, planning_time,
@@ -167,9 +216,14 @@ def iterate_regrasp(
             break
         result = executor.execute(plan)
         r_end_true = result.final_r_f_B_true
+        estimate = None
+        if estimator is not None and result.success:
+            estimate = estimator(result, plan, kwargs["params"])
+            estimates.append(estimate)
         records.append(IterationRecord(
             k, r_meas, r_true, True, plan.reason, planning_time, plan.phase_times, result,
-            result.final_r_f_B_measured, r_end_true, plan,
+            result.final_r_f_B_measured, r_end_true, plan, friction_estimate=estimate,
+            planned_mu=planned_mu,
         ))
         if progress is not None:
             progress(k, records[-1])

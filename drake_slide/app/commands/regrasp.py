@@ -59,6 +59,11 @@ def add_arguments(parser) -> None:
                         help="with --compare-model: seeded plans (thesis start perturbed "
                              "+-3 mm, +-3 deg) executed on fresh stations and compared too "
                              "(default 3)")
+    parser.add_argument("--loop", default="open", choices=("open", "estimate", "feedback",
+                                                            "both"),
+                        help="open: the thesis' loop (default); estimate: plan each regrasp "
+                             "with the friction estimated from the previous ones; feedback: "
+                             "correct r_f^B during each slide at 500 Hz; both")
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
@@ -164,7 +169,7 @@ def run(args) -> int:
         f"{scenario.initial.grasp.y:g} m, {scenario.initial.grasp.theta_deg:g} deg], "
         f"simulated friction {scenario.contact.friction:g}, {args.iterations} iteration(s)")
     run_ = run_regrasp(scenario=scenario, iterations=args.iterations, meshcat=meshcat,
-                       progress=log)
+                       progress=log, loop=args.loop)
     summary = summarise(run_)
     summary["scenario"] = {"name": args.scenario, "text": args.scenario_text}
     out_dir = Path(args.out)

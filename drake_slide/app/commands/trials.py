@@ -44,6 +44,10 @@ def add_arguments(parser) -> None:
                         help="output folder (default out/trials)")
     parser.add_argument("--json", action="store_true",
                         help="print summary.json on stdout instead of the table")
+    parser.add_argument("--loop", default="open", choices=("open", "estimate", "feedback",
+                                                            "both"),
+                        help="loop mode of every trial (default open; see drake-slide "
+                             "regrasp --help)")
 
 
 def format_table(stats: dict) -> str:
@@ -102,7 +106,8 @@ def run(args) -> int:
 
         trials = run_trials(args.n, iterations=args.iterations, workers=workers,
                             seed=args.seed, scenario_name=args.scenario,
-                            scenario_text=args.scenario_text, progress=progress)
+                            scenario_text=args.scenario_text, progress=progress,
+                            loop=args.loop)
     wall = time.perf_counter() - start
     stats = trials_summary(trials, iterations=args.iterations)
     out_dir = Path(args.out)
@@ -115,6 +120,7 @@ def run(args) -> int:
         "job": "trials",
         "n": args.n, "iterations": args.iterations, "workers": workers, "seed": args.seed,
         "scenario": {"name": args.scenario, "text": args.scenario_text},
+        **({"loop": args.loop} if args.loop != "open" else {}),
         "wall_time_s": wall,
         "statistics": stats,
         "trials": trials,

@@ -24,6 +24,7 @@ import numpy as np
 from drake_slide.app.figures.pinch import _new_figure, save_figure
 
 __all__ = [
+    "feedback_comparison_figure",
     "finger_tracking_figure",
     "iterations_figure",
     "planning_time_figure",
@@ -217,5 +218,36 @@ def planning_time_figure(times, *, title: str = ""):
     ax.set_ylabel("planning time [s]")
     fig.suptitle(title or f"Planning time over {times.shape[0]} trials (red: mean; cf. "
                           "thesis Fig. 4.18)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def feedback_comparison_figure(traces: dict, *, title: str = ""):
+    """The first regrasp's r_f^B(t) with and without feedback during the slide (cf. thesis
+    Fig. 4.13): ``traces`` maps a label (e.g. "open loop", "feedback") to a trace dict of
+    :func:`hardware_sim.pinch.loop_comparison.run_case` (``first_trace``); the plan of
+    the first trace is drawn red dashed, each run's ground truth solid."""
+    fig = _new_figure(6.4, 6.6)
+    axes = fig.subplots(3, 1, sharex=True)
+    colours = ("k", "tab:blue", "tab:orange", "tab:purple")
+    first = next(iter(traces.values()))
+    t0, t1 = first["sliding_interval"]
+    for i, ax in enumerate(axes):
+        ax.axvspan(t0, t1, color="tab:green", alpha=0.18, lw=0)
+        planned = np.asarray(first["r_planned"], float)
+        ax.plot(first["t"], planned[:, i] * _SCALE[i], "r--", lw=1.5, label="reference (plan)")
+        for colour, (label, trace) in zip(colours, traces.items()):
+            true = np.asarray(trace["r_true"], float)
+            values = true[:, i] * _SCALE[i]
+            if i == 2:
+                values = _near(true[:, 2], planned[0, 2]) * _SCALE[2]
+            ax.plot(trace["t"], values, color=colour, lw=1.0, label=f"{label} (ground truth)")
+        ax.axhline(float(planned[-1, i] * _SCALE[i]), color="0.6", lw=0.6, ls=":")
+        ax.set_ylabel(_LABELS[i])
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, loc="best")
+    axes[-1].set_xlabel("time on the plan's clock [s] (shaded: planned sliding phase)")
+    fig.suptitle(title or "First regrasp r_f^B(t), with and without slide feedback",
+                 fontsize=10)
     fig.tight_layout()
     return fig

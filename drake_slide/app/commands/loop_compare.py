@@ -1,0 +1,106 @@
+"""``drake-slide loop-compare``: the loop modes over true frictions on the station (issue 14).
+
+For each true friction of ``--frictions`` (the planner's prior stays 0.16) and each of
+``--starts`` seeded starts (start 0 is the thesis start, the others the trials'
++-3 mm, +-3 deg perturbations), runs ``--iterations`` regrasps in each loop mode of
+``--loops`` (:mod:`hardware_sim.pinch.loop_comparison`; one station per case, in
+``--workers`` processes). Prints one line per case and writes to ``--out``:
+``summary.json`` (every case), ``fig_first_regrasp_feedback.png`` (the first regrasp's
+r_f^B(t) open loop vs with feedback at ``--figure-friction``, cf. thesis Fig. 4.13).
+
+The full grid (5 frictions x 10 starts x 4 modes) is ~200 station runs; the defaults
+are a reduced grid. Iteration 0 of "estimate" equals "open" and of "both" equals
+"feedback" (same plan, same seeds), so ``--loops estimate,both`` gives all four first
+regrasps. Exit code 0 when every case completed, 1 otherwise, 2 for bad input.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from drake_slide.atomic import atomic_path
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--frictions", default="0.13,0.15,0.17,0.19,0.21", metavar="LIST",
+                        help="true frictions of the physics, comma separated (default "
+                             "0.13,0.15,0.17,0.19,0.21)")
+    parser.add_argument("--loops", default="estimate,both", metavar="LIST",
+                        help="loop modes, comma separated, of open, estimate, feedback, both "
+                             "(default estimate,both)")
+    parser.add_argument("--starts", type=int, default=1,
+                        help="seeded starts per friction (default 1: the thesis start)")
+    parser.add_argument("--iterations", type=int, default=2,
+                        help="regrasps per case (default 2)")
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                        help="worker processes (default min(2, CPUs))")
+    parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    parser.add_argument("--figure-friction", type=float, default=0.17,
+                        help="friction of the figure's runs (default 0.17)")
+    parser.add_argument("--out", default="out/loop_compare", metavar="DIR",
+                        help="output folder (default out/loop_compare)")
+
+
+def _starts(count: int, seed: int):
+    from planning.pinch.problems import THESIS_INIT, trial_initial_grasps
+
+    starts = [("thesis", THESIS_INIT.copy())]
+    if count > 1:
+        extra = trial_initial_grasps(count - 1, seed=seed + 1)
+        starts += [(f"seeded{k}", r) for k, r in enumerate(extra)]
+    return starts
+
+
+def run(args) -> int:
+    from drake_slide.app.figures.regrasp import feedback_comparison_figure, save_figure
+    from hardware_sim.pinch.loop_comparison import compare_loops, comparison_table
+
+    frictions = [float(v) for v in args.frictions.split(",") if v.strip()]
+    loops = [v.strip() for v in args.loops.split(",") if v.strip()]
+    for name in ("starts", "iterations", "workers"):
+        if getattr(args, name) < 1:
+            raise ValueError(f"--{name} = {getattr(args, name)} breaks '>= 1'")
+    start = time.perf_counter()
+
+    def progress(done, total, case):
+        print(f"[{time.perf_counter() - start:7.1f} s] {done}/{total}: mu {case['friction']:.2f}"
+              f" {case['loop']} {case.get('start', '')}: "
+              f"{'completed' if case.get('completed') else 'FAILED'}", file=sys.stderr,
+              flush=True)
+
+    results = compare_loops(frictions, loops, _starts(args.starts, args.seed), seed=args.seed,
+                            iterations=args.iterations, workers=args.workers,
+                            progress=progress)
+    wall = time.perf_counter() - start
+    out_dir = Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = ["summary.json"]
+    traces = {}
+    for case in results:
+        if abs(case["friction"] - args.figure_friction) < 1e-9 and case.get("first_trace") \
+                and case.get("start") == "thesis":
+            label = "feedback" if case["loop"] in ("feedback", "both") else "open loop"
+            traces.setdefault(label, case["first_trace"])
+    if traces:
+        fig = feedback_comparison_figure(
+            dict(sorted(traces.items(), key=lambda kv: kv[0] != "open loop")),
+            title=f"First regrasp r_f^B(t), true friction {args.figure_friction:g} (planner "
+                  "0.16): open loop vs slide feedback")
+        save_figure(fig, out_dir / "fig_first_regrasp_feedback.png")
+        files.append("fig_first_regrasp_feedback.png")
+    table = comparison_table(results)
+    summary = {"job": "loop-compare", "frictions": frictions, "loops": loops,
+               "starts": args.starts, "iterations": args.iterations, "seed": args.seed,
+               "wall_time_s": wall, "table": table.splitlines(), "cases": results,
+               "files": files}
+    with atomic_path(out_dir / "summary.json") as tmp:
+        tmp.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
+    print(table)
+    print(f"{len(results)} cases in {wall:.1f} s wall; wrote {', '.join(files)} to {out_dir}")
+    return 0 if all(case.get("completed") for case in results) else 1

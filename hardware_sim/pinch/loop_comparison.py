@@ -1,0 +1,182 @@
+"""Loop modes compared on the station: open, estimate, feedback, both (thesis ch. 4 topics 5-6).
+
+For each true friction of the physics (the planner's prior stays 0.16) and each seeded
+start (the trials' distribution around the thesis start; start 0 is the thesis start
+itself), :func:`run_case` runs the iterative loop (:func:`hardware_sim.pinch.regrasp.run_regrasp`)
+in one loop mode and returns JSON-ready numbers: the true error after each iteration,
+the iterations needed to reach ``TOLERANCE`` (2 mm per position axis, 2 deg), planning,
+estimation and wall times, the friction estimates and the feedback's tick counts, and
+the first regrasp's r_f^B(t) (planned, true, measured; every 5 ms) for the figure.
+
+:func:`compare_loops` runs the cases in worker processes (each builds its own station).
+``fast_approach`` raises the executor's approach limits (peak 1 rad/s, 3 rad/s^2 instead
+of 0.3 rad/s, 1 rad/s^2: hand accelerations still far below the sticking limit) so the
+slow move between regrasps does not dominate the run time; it changes no regrasp.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import math
+import sys
+import time
+import traceback
+
+import numpy as np
+
+__all__ = ["TOLERANCE", "compare_loops", "comparison_table", "run_case"]
+
+# "Reached" for the iterations-to-tolerance count: |x|, |y| <= 2 mm and |theta| <= 2 deg.
+TOLERANCE = (2.0, 2.0)
+
+
+def _mm_deg(e):
+    return None if e is None else [float(e[0] * 1e3), float(e[1] * 1e3),
+                                   float(math.degrees(e[2]))]
+
+
+def _trace(record, step: float = 0.005) -> dict | None:
+    e = record.execution
+    if e is None or "t_true" not in e.extra:
+        return None
+    t = np.asarray(e.extra["t_true"], float)
+    r = np.asarray(e.extra["r_f_B_true_full"], float)
+    keep = np.searchsorted(t, np.arange(t[0], t[-1], step))
+    plan = record.plan
+    planned = np.array([plan.r_f_B.value(min(max(ti, plan.r_f_B.start_time()),
+                                             plan.r_f_B.end_time()))[:, 0] for ti in t[keep]])
+    tm = np.asarray(e.t, float)
+    rm = np.asarray(e.r_f_B_measured, float)
+    keep_m = np.searchsorted(tm, np.arange(tm[0], tm[-1], step)) if tm.size else []
+    return {"t": t[keep].tolist(), "r_true": r[keep].tolist(), "r_planned": planned.tolist(),
+            "t_measured": tm[keep_m].tolist(), "r_measured": rm[keep_m].tolist(),
+            "sliding_interval": list(plan.sliding_interval)}
+
+
+def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int = 2,
+             fast_approach: bool = True, label: str = "") -> dict:
+    """One loop run on a fresh station (see the module notes); never raises for a failed
+    experiment or a refused plan (``completed`` False and ``failure``)."""
+    from hardware_sim.pinch.regrasp import run_regrasp, summarise
+    from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
+
+    start = time.perf_counter()
+    r_init = np.asarray(r_init, float)
+    scenario = load_scenario()
+    scenario.contact.friction = float(friction)
+    scenario.random_seed = int(seed)
+    scenario.initial.grasp = GraspPlacement(x=float(r_init[0]), y=float(r_init[1]),
+                                            theta_deg=math.degrees(r_init[2]))
+    if fast_approach:
+        scenario.executor.approach_max_velocity = 1.0
+        scenario.executor.approach_max_acceleration = 3.0
+    out = {"friction": float(friction), "loop": loop, "start": label, "random_seed": int(seed),
+           "r_init_mm_mm_deg": _mm_deg(r_init)}
+    try:
+        run = run_regrasp(scenario=scenario, iterations=iterations, loop=loop)
+    except ValueError as error:
+        out.update(completed=False, failure=str(error), iterations=[],
+                   wall_time_s=time.perf_counter() - start)
+        return out
+    summary = summarise(run)
+    rows = []
+    for row in summary["iterations"]:
+        rows.append({
+            "iteration": row["iteration"],
+            "error_before_mm_mm_deg": row["error_before_mm_mm_deg"],
+            "error_after_mm_mm_deg": row["error_after_mm_mm_deg"],
+            "planning_time_s": row["planning_time_s"],
+            "planned_mu": row.get("planned_mu"),
+            "friction_estimate": row.get("friction_estimate"),
+            "feedback": row.get("feedback"),
+            "wall_time_s": row.get("wall_time_s"),
+        })
+    reached = None
+    for row in rows:
+        e = row["error_after_mm_mm_deg"]
+        if e is not None and abs(e[0]) <= TOLERANCE[0] and abs(e[1]) <= TOLERANCE[0] \
+                and abs(e[2]) <= TOLERANCE[1]:
+            reached = row["iteration"] + 1
+            break
+    first = next((r for r in run.report.records if r.execution is not None), None)
+    out.update(completed=summary["completed"], failure=summary["failure"], iterations=rows,
+               iterations_to_tolerance=reached,
+               first_trace=None if first is None else _trace(first),
+               timing_s=summary["timing_s"], wall_time_s=time.perf_counter() - start)
+    return out
+
+
+def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 2,
+                  workers: int = 2, fast_approach: bool = True, progress=None) -> list[dict]:
+    """Every (friction, loop, start) case; ``starts`` is a list of (label, r_init).
+    Cases run in ``workers`` processes (1: in this process)."""
+    from hardware_sim.pinch.regrasp import LOOP_MODES
+    from hardware_sim.pinch.trials import _pool_context
+
+    for loop in loops:
+        if loop not in LOOP_MODES:
+            raise ValueError(f"loop = {loop!r} is not one of {list(LOOP_MODES)}")
+    for mu in frictions:
+        if not 0.0 < float(mu) < 1.0:
+            raise ValueError(f"friction = {mu!r} breaks '0 < friction < 1'")
+    cases = [(float(mu), loop, label, r, 1000 * seed + k)
+             for mu in frictions for k, (label, r) in enumerate(starts) for loop in loops]
+    results = []
+
+    def done(result):
+        results.append(result)
+        if progress is not None:
+            progress(len(results), len(cases), result)
+
+    kwargs = dict(iterations=iterations, fast_approach=fast_approach)
+    if workers == 1:
+        for mu, loop, label, r, s in cases:
+            done(run_case(mu, loop, r, seed=s, label=label, **kwargs))
+    else:
+        with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(cases)),
+                                                    mp_context=_pool_context()) as pool:
+            futures = {pool.submit(run_case, mu, loop, r, seed=s, label=label, **kwargs):
+                       (mu, loop, label) for mu, loop, label, r, s in cases}
+            for future in concurrent.futures.as_completed(futures):
+                mu, loop, label = futures[future]
+                try:
+                    done(future.result())
+                except Exception as error:  # a worker crashed: report, keep the others
+                    traceback.print_exception(error, file=sys.stderr)
+                    done({"friction": mu, "loop": loop, "start": label, "completed": False,
+                          "failure": f"worker crashed: {error!r}", "iterations": []})
+    order = {(mu, loop, label): i for i, (mu, loop, label, _, _) in enumerate(cases)}
+    return sorted(results, key=lambda r: order.get((r["friction"], r["loop"], r["start"]), 0))
+
+
+def comparison_table(results: list[dict]) -> str:
+    """One line per case: true error after each iteration, iterations to 2 mm / 2 deg, the
+    friction estimated after the first regrasp, feedback ticks, planning time."""
+    head = (f"{'mu':>5} {'loop':<8} {'start':<7} {'after 0 (x mm, y mm, th deg)':>28} "
+            f"{'after 1':>24} {'to 2mm/2deg':>11} {'mu_hat(0)':>15} {'fb ticks/sat/stale':>18}"
+            f" {'plan s':>7}")
+    lines = [head, "-" * len(head)]
+
+    def cell(e, width):
+        return f"{'-':>{width}}" if e is None else \
+            f"{e[0]:+6.2f} {e[1]:+6.2f} {e[2]:+6.2f}".rjust(width)
+
+    for r in results:
+        rows = r.get("iterations", [])
+        e0 = rows[0]["error_after_mm_mm_deg"] if rows else None
+        e1 = rows[1]["error_after_mm_mm_deg"] if len(rows) > 1 else None
+        est = rows[0].get("friction_estimate") if rows else None
+        mu_hat = "-" if est is None else (f"{est['mu']:.4f}+-{est['sigma_mu']:.4f}"
+                                          if est["identifiable"] else "not ident.")
+        fb = rows[0].get("feedback") if rows else None
+        fb_text = "-" if fb is None else \
+            f"{fb['ticks_active']}/{fb['ticks_saturated']}/{fb['ticks_stale']}"
+        reached = r.get("iterations_to_tolerance")
+        plan = sum(row["planning_time_s"] for row in rows) if rows else float("nan")
+        line = (f"{r['friction']:5.2f} {r['loop']:<8} {str(r.get('start', '')):<7} "
+                f"{cell(e0, 28)} {cell(e1, 24)} {('-' if reached is None else reached):>11} "
+                f"{mu_hat:>15} {fb_text:>18} {plan:7.2f}")
+        if not r.get("completed", False):
+            line += f"  FAILED: {r.get('failure')}"
+        lines.append(line)
+    return "\n".join(lines)

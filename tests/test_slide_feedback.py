@@ -1,0 +1,165 @@
+"""Tests of the slide feedback system (hardware_sim/pinch/slide_feedback.py)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_slide.params import ArmLimits
+from hardware_sim.common.controller import PLANAR_JOINT_INDICES, hold_trajectory
+from hardware_sim.common.models import exact_arm3r, planar_wam_positions
+from hardware_sim.common.vision import ESTIMATE_LAYOUT
+from hardware_sim.pinch.scenario import SlideFeedbackConfig
+from hardware_sim.pinch.slide_feedback import FEEDBACK_STATE, SlideFeedback
+from planning.pinch.plan import hermite
+
+STATE_SIZE = max(v.stop if isinstance(v, slice) else v + 1 for v in FEEDBACK_STATE.values())
+PERIOD = 0.002
+Q146 = np.array([0.3, 1.6, -0.4])  # a mid-workspace configuration of joints 1, 4, 6
+R_PLAN = np.array([-0.005, -0.01, math.radians(170.0)])
+SLIDE = (0.1, 0.3)  # planned sliding interval (plan clock = station clock here) [s]
+
+
+def _system(**config):
+    arm = exact_arm3r()
+    q0 = planar_wam_positions(Q146)
+    system = SlideFeedback(arm=arm, config=SlideFeedbackConfig(enabled=True, **config),
+                           period=PERIOD, q0=q0)
+    t = np.array([0.0, 1.0])
+    r_plan = hermite(t, np.tile(R_PLAN, (2, 1)), np.zeros((2, 3)))
+    system.set_plan(hold_trajectory(q0), r_f_B=r_plan, t_plan0=0.0, slide=SLIDE)
+    return system, arm
+
+
+def _inputs(arm, t, r_est, *, stale=False, raw_age=0.001):
+    """Encoders at Q146 at rest, and an estimate vector putting the object so that the
+    measured r_f^B is ``r_est`` (CAF and raw parts alike)."""
+    wam = np.zeros(14)
+    wam[list(PLANAR_JOINT_INDICES)] = Q146
+    hand = np.asarray(arm.forward_kinematics(Q146), float)
+    theta_o = hand[2] - r_est[2]
+    c, s = math.cos(theta_o), math.sin(theta_o)
+    p_o = hand[:2] - np.array([c * r_est[0] - s * r_est[1], s * r_est[0] + c * r_est[1]])
+    pose = [p_o[0], p_o[1], 0.0, 0.0, 0.0, theta_o]
+    estimate = np.zeros(18)
+    estimate[ESTIMATE_LAYOUT["t_query"]] = t
+    estimate[ESTIMATE_LAYOUT["pose"]] = pose
+    estimate[ESTIMATE_LAYOUT["stale"]] = 1.0 if stale else 0.0
+    estimate[ESTIMATE_LAYOUT["age"]] = 0.06 if stale else 0.001
+    estimate[ESTIMATE_LAYOUT["samples"]] = 10
+    estimate[ESTIMATE_LAYOUT["raw_t_arrival"]] = t - raw_age + 0.3e-3
+    estimate[ESTIMATE_LAYOUT["raw_t_sample"]] = t - raw_age
+    estimate[ESTIMATE_LAYOUT["raw_pose"]] = pose
+    return wam, estimate
+
+
+@pytest.mark.parametrize("use_raw_vision", [True, False])
+def test_no_error_no_correction(use_raw_vision):
+    system, arm = _system(use_raw_vision=use_raw_vision)
+    x = np.zeros(STATE_SIZE)
+    for k in range(int(0.2 / PERIOD)):
+        t = 0.05 + k * PERIOD
+        x = system.step(t, x, *_inputs(arm, t, R_PLAN))
+    np.testing.assert_allclose(x[FEEDBACK_STATE["dq"]], 0.0, atol=1e-9,
+                               err_msg="an estimate on the plan must not move the hand")
+    assert x[FEEDBACK_STATE["ticks_active"]] > 0.5 * 0.2 / PERIOD
+    assert x[FEEDBACK_STATE["ticks_stale"]] == 0
+
+
+def test_correction_moves_the_hand_toward_the_plan_and_is_saturated_at_table_4_1():
+    system, arm = _system()
+    limits = ArmLimits()
+    x = np.zeros(STATE_SIZE)
+    # Object measured 3 mm short of the plan along body y throughout the slide.
+    r_est = R_PLAN - np.array([0.0, 0.003, 0.0])
+    t = SLIDE[0] + 0.01
+    x = system.step(t, x, *_inputs(arm, t, r_est))
+    u = x[FEEDBACK_STATE["u"]]
+    jac = arm.jacobian(Q146)
+    hand_acc = jac @ u
+    # The wanted hand acceleration is R(theta_o) [0, +w^2 3 mm] (more relative +y).
+    theta_o = float(arm.forward_kinematics(Q146)[2]) - R_PLAN[2]
+    wanted = 25.0 ** 2 * 0.003 * np.array([-math.sin(theta_o), math.cos(theta_o)])
+    np.testing.assert_allclose(hand_acc[:2], wanted, rtol=1e-6, atol=1e-9,
+                               err_msg="PD law a^B = w^2 e, rotated to world axes")
+    # A huge error: the correction is scaled down to the acceleration limits, counted.
+    r_far = R_PLAN - np.array([0.0, 0.5, 0.0])
+    x = system.step(t + PERIOD, np.zeros(STATE_SIZE), *_inputs(arm, t + PERIOD, r_far))
+    u = x[FEEDBACK_STATE["u"]]
+    assert x[FEEDBACK_STATE["ticks_saturated"]] == 1
+    assert np.all(u <= limits.acceleration_max + 1e-9) and np.all(
+        u >= limits.acceleration_min - 1e-9), u
+    assert np.any(np.isclose(np.abs(u), limits.acceleration_max)), \
+        f"{u} should reach a Table 4.1 limit"
+    # Its direction is kept (scaled, not clipped per joint): parallel to J^-1 a_wanted.
+    unsaturated = u
+    direction = np.linalg.solve(jac, np.array([-math.sin(theta_o), math.cos(theta_o), 0.0]))
+    cosine = float(unsaturated @ direction / np.linalg.norm(unsaturated)
+                   / np.linalg.norm(direction))
+    assert cosine == pytest.approx(1.0, abs=1e-6), cosine
+
+
+@pytest.mark.parametrize("use_raw_vision", [True, False])
+def test_stale_estimate_falls_back_to_the_open_loop_plan(use_raw_vision):
+    system, arm = _system(use_raw_vision=use_raw_vision)
+    x = np.zeros(STATE_SIZE)
+    r_est = R_PLAN - np.array([0.0, 0.003, 0.0])
+    t = SLIDE[0] + 0.01
+    for k in range(5):  # closed loop builds a correction
+        x = system.step(t + k * PERIOD, x, *_inputs(arm, t + k * PERIOD, r_est))
+    assert x[FEEDBACK_STATE["closed"]] == 1.0
+    dq, dqd = x[FEEDBACK_STATE["dq"]].copy(), x[FEEDBACK_STATE["dqd"]].copy()
+    t_stale = t + 5 * PERIOD
+    x = system.step(t_stale, x, *_inputs(arm, t_stale, r_est, stale=True, raw_age=0.05))
+    assert x[FEEDBACK_STATE["ticks_stale"]] == 1
+    assert x[FEEDBACK_STATE["fallbacks"]] == 1
+    assert x[FEEDBACK_STATE["closed"]] == 0.0
+    # Open loop: the correction decays toward the plan (critically damped at 6 rad/s).
+    expected = -36.0 * dq - 12.0 * dqd
+    np.testing.assert_allclose(x[FEEDBACK_STATE["u"]], expected, rtol=1e-9, atol=1e-12,
+                               err_msg="stale: decay law, not the PD")
+    # Outside the window nothing is counted and the decay continues.
+    x2 = system.step(SLIDE[1] + 1.0, x, *_inputs(arm, SLIDE[1] + 1.0, r_est))
+    assert x2[FEEDBACK_STATE["ticks_stale"]] == 1 and x2[FEEDBACK_STATE["ticks_active"]] == 5
+
+
+def test_bad_config_is_refused():
+    with pytest.raises(ValueError, match="natural_frequency"):
+        SlideFeedbackConfig(natural_frequency=-1.0).validate("feedback")
+
+
+@pytest.mark.slow
+def test_station_feedback_runs_at_500_hz_and_falls_back_during_a_vision_dropout():
+    import dataclasses
+
+    from hardware_sim.pinch.executor import StationExecutor
+    from hardware_sim.pinch.hand_motion import minimum_jerk_hand_motion, plan_from_hand_motion
+    from hardware_sim.pinch.scenario import load_scenario
+
+    # Markers occluded for 60 ms inside the feedback window (the plan starts after the
+    # executor's 50 ms initial settle; its "slide" is [0.1, 0.2] s on the plan's clock).
+    scenario = load_scenario(scenario_text="{feedback: {enabled: true}, vision: {occlusions: "
+                                           "[{start: 0.2, end: 0.26}]}}")
+    executor = StationExecutor(scenario=scenario)
+    assert executor.station.feedback is not None
+    motion = minimum_jerk_hand_motion(start=scenario.initial.hand.pose,
+                                      delta=[0.01, 0.005, 0.0], duration=0.3)
+    plan = plan_from_hand_motion(motion, r_f_B=scenario.initial.grasp.r_f_B, arm=exact_arm3r())
+    plan = dataclasses.replace(plan, phase_times=np.array([0.1, 0.1, 0.1]))
+    result = executor.execute(plan)
+    assert result.success, result.reason
+    report = result.feedback
+    assert report is not None and report.rate_hz == pytest.approx(500.0)
+    window = 0.1 + scenario.feedback.lead_time + scenario.feedback.stop_time
+    ticks = report.ticks_active + report.ticks_stale
+    # Every 2 ms tick of the window is either closed loop or a counted fallback tick
+    # (+-1 tick: the window's ends fall on ticks, the "before the slide" ticks only average).
+    lead_ticks = round(scenario.feedback.lead_time / 0.002)
+    assert abs(ticks + lead_ticks - window / 0.002) <= 2 + lead_ticks, (ticks, window)
+    assert report.fell_back and report.fallbacks >= 1, report
+    # 60 ms dropout minus the 20 ms age limit: about 20 stale ticks.
+    assert 10 <= report.ticks_stale <= 35, report
+    assert report.ticks_saturated == 0, report
+    # The grasp sticks under this gentle motion; the feedback must not disturb it.
+    r = result.extra["r_f_B_true_full"]
+    assert np.linalg.norm(r[-1, :2] - r[0, :2]) < 3e-4, (r[0], r[-1])
