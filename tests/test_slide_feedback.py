@@ -163,3 +163,18 @@ def test_station_feedback_runs_at_500_hz_and_falls_back_during_a_vision_dropout(
     # The grasp sticks under this gentle motion; the feedback must not disturb it.
     r = result.extra["r_f_B_true_full"]
     assert np.linalg.norm(r[-1, :2] - r[0, :2]) < 3e-4, (r[0], r[-1])
+
+
+def test_float_kinematics_match_the_arm_model():
+    from hardware_sim.pinch.slide_feedback import _kinematics
+
+    arm = exact_arm3r()
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q, qd = rng.uniform(-1.0, 1.0, 3), rng.uniform(-2.0, 2.0, 3)
+        pose, jac, jac_dot = _kinematics(arm, q, qd)
+        np.testing.assert_allclose(pose, arm.forward_kinematics(q), atol=1e-12,
+                                   err_msg="hand pose")
+        np.testing.assert_allclose(jac, arm.jacobian(q), atol=1e-12, err_msg="Jacobian")
+        np.testing.assert_allclose(jac_dot, arm.jacobian_dot(q, qd), atol=1e-12,
+                                   err_msg="Jacobian rate")

@@ -108,6 +108,35 @@ def _wrap(angle: float) -> float:
     return math.remainder(angle, 2.0 * math.pi)
 
 
+def _kinematics(arm: Arm3R, q, qd):
+    """Hand pose, Jacobian and Jacobian rate of the planar 3R arm in plain floats (the
+    same formulas as :meth:`Arm3R.forward_kinematics`, :meth:`Arm3R.jacobian`,
+    :meth:`Arm3R.jacobian_dot`; numpy's per-call overhead dominates at 3 x 3)."""
+    off = arm.joint_offsets
+    l1, l2, l3 = (float(v) for v in arm.link_lengths)
+    p1 = float(q[0]) + float(arm.base_angle + off[0])
+    p12 = p1 + float(q[1]) + float(off[1])
+    p123 = p12 + float(q[2]) + float(off[2])
+    c1, c12, c123 = math.cos(p1), math.cos(p12), math.cos(p123)
+    s1, s12, s123 = math.sin(p1), math.sin(p12), math.sin(p123)
+    pose = np.array([float(arm.base_xy[0]) + l1 * c1 + l2 * c12 + l3 * c123,
+                     float(arm.base_xy[1]) + l1 * s1 + l2 * s12 + l3 * s123,
+                     p123 + float(arm.finger_frame_angle)])
+    jac = np.array([[-l1 * s1 - l2 * s12 - l3 * s123, -l2 * s12 - l3 * s123, -l3 * s123],
+                    [l1 * c1 + l2 * c12 + l3 * c123, l2 * c12 + l3 * c123, l3 * c123],
+                    [1.0, 1.0, 1.0]])
+    w1 = float(qd[0])
+    w12 = w1 + float(qd[1])
+    w123 = w12 + float(qd[2])
+    a1, a12, a123 = l1 * w1, l2 * w12, l3 * w123
+    jac_dot = np.array([[-a1 * c1 - a12 * c12 - a123 * c123, -a12 * c12 - a123 * c123,
+                         -a123 * c123],
+                        [-a1 * s1 - a12 * s12 - a123 * s123, -a12 * s12 - a123 * s123,
+                         -a123 * s123],
+                        [0.0, 0.0, 0.0]])
+    return pose, jac, jac_dot
+
+
 class SlideFeedback(LeafSystem):
     """The 500 Hz slide feedback (module docstring); also the controller's reference.
 
@@ -287,7 +316,7 @@ class SlideFeedback(LeafSystem):
         wam_state = np.asarray(wam_state, float)
         q146 = wam_state[self._joints]
         qd146 = wam_state[[7 + j for j in self._joints]]
-        hand_now = np.asarray(self.arm.forward_kinematics(q146), float)
+        hand_now, jac, jac_dot = _kinematics(self.arm, q146, qd146)
         if x[FEEDBACK_STATE["plan_id"]] != self._plan_id:
             for key in _PER_PLAN:
                 x[FEEDBACK_STATE[key]] = 0.0
@@ -296,7 +325,6 @@ class SlideFeedback(LeafSystem):
         in_window = self._r_plan is not None and self._window[0] <= t <= self._window[1]
         usable = False
         if in_window:
-            jac = self.arm.jacobian(q146)
             t_meas, pose, hand, usable = self._measurement(t, x, estimate, hand_now,
                                                            jac @ qd146)
         if usable:
@@ -379,7 +407,7 @@ class SlideFeedback(LeafSystem):
                 x[FEEDBACK_STATE["ticks_active"]] += 1
                 x[FEEDBACK_STATE["max_error_xy"]] = max(x[FEEDBACK_STATE["max_error_xy"]],
                                                         math.hypot(e[0], e[1]))
-            u = np.linalg.solve(jac, a_world - self.arm.jacobian_dot(q146, qd146) @ dqd)
+            u = np.linalg.solve(jac, a_world - jac_dot @ dqd)
         else:
             if in_window:
                 x[FEEDBACK_STATE["ticks_stale"]] += 1
@@ -423,7 +451,7 @@ class SlideFeedback(LeafSystem):
         x[FEEDBACK_STATE["have_prev"]] = 1.0
         x[FEEDBACK_STATE["closed"]] = 1.0 if usable else 0.0
         if in_window:
-            shift = self.arm.jacobian(q146) @ dq
+            shift = jac @ dq
             x[FEEDBACK_STATE["max_correction_xy"]] = max(
                 x[FEEDBACK_STATE["max_correction_xy"]], math.hypot(shift[0], shift[1]))
         return x

@@ -25,6 +25,7 @@ __all__ = ["BenchResult", "compare", "register", "run_benchmarks", "time_calls"]
 BENCHMARK_MODULES = (
     "drake_slide.app.bench.mechanics",  # limit surfaces, pinch model, analytic pinch simulator
     "drake_slide.app.bench.caf",  # constant acceleration filter
+    "drake_slide.app.bench.feedback",  # slide feedback control tick (issue 14)
     "drake_slide.app.bench.planner",  # 15-variable dynamic regrasp program
     "drake_slide.app.bench.spring",  # FCmap and parameter identification (ch. 5)
     "drake_slide.app.bench.station",  # station real-time factor, main job wall time
