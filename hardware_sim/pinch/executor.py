@@ -36,11 +36,12 @@ from hardware_sim.common.controller import (
     joint_reference,
     minimum_jerk_duration,
 )
+from hardware_sim.common.meshcat import write_replay
 from hardware_sim.common.models import PLATE_THICKNESS, planar_wam_positions
 from hardware_sim.common.vision import ESTIMATE_LAYOUT
 from hardware_sim.pinch.clearance import ClearanceChecker
 from hardware_sim.pinch.scenario import Scenario
-from hardware_sim.pinch.station import Station, build_station, planar_pose, write_replay
+from hardware_sim.pinch.station import Station, build_station, planar_pose
 from planning.pinch.executor import ExecutionResult
 from planning.pinch.plan import DynamicRegraspPlan
 
@@ -412,5 +413,6 @@ class StationExecutor:
         visualizer = self.station.visualizer
         visualizer.StopRecording()
         visualizer.PublishRecording()
+        self.station.frame_replay_camera(self.simulator.get_context())
         write_replay(self.station.meshcat, path)
         visualizer.StartRecording()

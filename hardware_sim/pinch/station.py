@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -54,9 +53,7 @@ from pydrake.geometry import (
     GeometrySet,
     Meshcat,
     MeshcatVisualizer,
-    MeshcatVisualizerParams,
     ProximityProperties,
-    Role,
     RoleAssign,
     SceneGraph,
 )
@@ -72,12 +69,12 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_slide.atomic import atomic_path
 from drake_slide.params import ArmLimits, PinchGraspParams
 from drake_slide.pinch import gamma_max
 from drake_slide.planar_dynamics import relative_pose_body
 from hardware_sim.common import model_sources
 from hardware_sim.common.controller import WamController, add_wam_controller, make_control_plant
+from hardware_sim.common.meshcat import add_meshcat, frame_trajectories, write_replay
 from hardware_sim.common.models import (
     StationModels,
     add_station_models,
@@ -89,8 +86,8 @@ from hardware_sim.common.vision import CafEstimator, MotionCaptureSensor, Tracke
 from hardware_sim.pinch.scenario import Scenario
 
 __all__ = [
+    "REPLAY_PAD",
     "Station",
-    "add_meshcat",
     "add_motion_capture",
     "build_bare_plant",
     "build_station",
@@ -99,10 +96,12 @@ __all__ = [
     "object_pose_in_grasp",
     "planar_pose",
     "run",
-    "write_replay",
 ]
 
 TRACKED = ("object", "hand")
+# Radius [m] round the pad centre, the gripper's mount and the object's centre that the
+# replay camera keeps in view: about half the plate's diagonal (0.12 m x 0.09 m, Table 4.2).
+REPLAY_PAD = 0.08
 
 
 def planar_pose(X: RigidTransform) -> np.ndarray:
@@ -296,6 +295,23 @@ class Station:
         """True pose of the object."""
         return self.object_body.EvalPoseInWorld(self.plant_context(root_context))
 
+    def frame_replay_camera(self, root_context) -> tuple[np.ndarray, np.ndarray]:
+        """Point the Meshcat camera at the gripper and the plate: at every position the
+        pad centre, the gripper's mount and the object took in the run so far (from the
+        ``plant_state`` log; the current state without loggers). Call it before
+        ``write_replay``. Returns (camera, target) [m]."""
+        if self.meshcat is None:
+            raise ValueError("meshcat: the station has no Meshcat (set visualization.meshcat "
+                             "or visualization.replay_html, or pass meshcat=)")
+        states = self.plant.GetPositions(self.plant_context(root_context))[:, None]
+        if "plant_state" in self.loggers:
+            logged = self.loggers["plant_state"].FindLog(root_context).data()
+            states = logged if logged.shape[1] else states
+        gripper_base = self.plant.GetBodyByName("gripper_base", self.models.gripper)
+        return frame_trajectories(self.meshcat, self.plant, states,
+                                  [self.hand_frame, gripper_base, self.object_body],
+                                  pad=REPLAY_PAD)
+
     def create_simulator(self) -> Simulator:
         """A simulator on a fresh default context (the scenario's initial state)."""
         simulator = Simulator(self.diagram)
@@ -454,28 +470,6 @@ def add_motion_capture(builder, plant, bodies, scenario) -> MotionCaptureSensor:
     return sensor
 
 
-def add_meshcat(builder, scene_graph, meshcat: Meshcat | None, visual):
-    """Add a MeshcatVisualizer (illustration role) when ``meshcat`` is given or ``visual``
-    (a scenario's visualization config: ``meshcat``, ``replay_html``,
-    ``publish_period``) asks for one; returns (meshcat, visualizer), both None if not."""
-    if meshcat is None and (visual.meshcat or visual.replay_html):
-        meshcat = Meshcat()
-    if meshcat is None:
-        return None, None
-    visualizer = MeshcatVisualizer.AddToBuilder(
-        builder, scene_graph, meshcat,
-        MeshcatVisualizerParams(publish_period=visual.publish_period, role=Role.kIllustration))
-    return meshcat, visualizer
-
-
-def write_replay(meshcat: Meshcat, path: str | Path) -> Path:
-    """Write Meshcat's self-contained HTML replay to ``path`` atomically."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        tmp.write_text(meshcat.StaticHtml())
-    return path
-
-
 def run(*, scenario: Scenario, meshcat: Meshcat | None = None) -> tuple[Station, Simulator]:
     """Build the station and simulate ``scenario.simulation_duration`` holding still.
 
@@ -490,6 +484,7 @@ def run(*, scenario: Scenario, meshcat: Meshcat | None = None) -> tuple[Station,
     if station.visualizer is not None:
         station.visualizer.StopRecording()
         station.visualizer.PublishRecording()
+        station.frame_replay_camera(simulator.get_context())
         if scenario.visualization.replay_html:
             write_replay(station.meshcat, scenario.visualization.replay_html)
     return station, simulator

@@ -52,10 +52,11 @@ from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from drake_slide.checks import check_positive
 from hardware_sim.common.controller import WamController, add_wam_controller, make_control_plant
+from hardware_sim.common.meshcat import add_meshcat, frame_camera, write_replay
 from hardware_sim.common.models import WAM_URL, make_parser
 from hardware_sim.common.runtime import tune_allocator
 from hardware_sim.common.vision import CafEstimator, MotionCaptureSensor, TrackedBody
-from hardware_sim.pinch.station import add_meshcat, add_motion_capture, write_replay
+from hardware_sim.pinch.station import add_motion_capture
 from hardware_sim.soft_catch.kinematics import (
     EndPointKinematics,
     JointLimits,
@@ -77,8 +78,16 @@ __all__ = [
     "SoftCatchStation",
     "build_soft_catch_station",
     "catch_figure",
+    "frame_catch_camera",
     "run_soft_catch",
+    "simulate_soft_catch",
 ]
+
+# The replay camera keeps in view the ball and the palm centre from this long before the
+# first contact to the end [s] (the whole run without a contact), and this radius round
+# them [m]: half the palm board's width (0.3048 m).
+REPLAY_LEAD_TIME = 0.1
+REPLAY_PAD = 0.15
 
 
 @dataclasses.dataclass(frozen=True)
@@ -551,28 +560,52 @@ def run_soft_catch(*, scenario: SoftCatchScenario, meshcat: Meshcat | None = Non
     """Build, simulate ``scenario.simulation_duration`` and measure one soft catch.
 
     With ``replay_html`` (or ``scenario.visualization.replay_html``) the Meshcat
-    recording is written there as a self-contained HTML file (atomically).
-    ``realtime_rate`` > 0 paces the simulation (for watching it live); 0 runs it as fast
-    as it can.
+    recording is written there as a self-contained HTML file (atomically), its camera on
+    the catch (:func:`frame_catch_camera`). ``realtime_rate`` > 0 paces the simulation
+    (for watching it live); 0 runs it as fast as it can.
     """
     check_positive("realtime_rate", realtime_rate, allow_zero=True)
     replay = replay_html or scenario.visualization.replay_html or None
     if replay and meshcat is None:
         meshcat = Meshcat()
     station = build_soft_catch_station(scenario=scenario, meshcat=meshcat)
+    return simulate_soft_catch(station, replay_html=replay, realtime_rate=realtime_rate)
+
+
+def simulate_soft_catch(station: SoftCatchStation, *, replay_html: str | Path | None = None,
+                        realtime_rate: float = 0.0) -> SoftCatchResult:
+    """Simulate a built station for ``station.scenario.simulation_duration`` from its
+    initial state and measure the catch; with a visualizer, record the run, point the
+    camera at the catch (:func:`frame_catch_camera`) and write ``replay_html`` if given."""
+    check_positive("realtime_rate", realtime_rate, allow_zero=True)
     if station.visualizer is not None:
         station.visualizer.StartRecording()
     simulator = station.create_simulator()
     simulator.set_target_realtime_rate(realtime_rate)
     started = time.perf_counter()
-    simulator.AdvanceTo(scenario.simulation_duration)
+    simulator.AdvanceTo(station.scenario.simulation_duration)
     wall = time.perf_counter() - started
+    result = _measure(station, simulator, wall)
     if station.visualizer is not None:
         station.visualizer.StopRecording()
         station.visualizer.PublishRecording()
-        if replay:
-            write_replay(station.meshcat, replay)
-    return _measure(station, simulator, wall)
+        frame_catch_camera(station.meshcat, result)
+        if replay_html:
+            write_replay(station.meshcat, replay_html)
+    return result
+
+
+def frame_catch_camera(meshcat: Meshcat, result: SoftCatchResult
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Point the Meshcat camera at the catch: the ball and the palm centre (simulation
+    truth in ``result.series``) from ``REPLAY_LEAD_TIME`` before the first contact to the
+    end of the run, or over the whole run without a contact. Returns (camera, target)
+    [m]; call it before ``write_replay``."""
+    s = result.series
+    keep = s["t"] >= result.contact_time - REPLAY_LEAD_TIME \
+        if math.isfinite(result.contact_time) else np.ones(len(s["t"]), bool)
+    points = np.vstack([s["ball_p"][keep], s["surface_p"][keep]])
+    return frame_camera(meshcat, points, pad=REPLAY_PAD)
 
 
 # --- figure ---------------------------------------------------------------------------
