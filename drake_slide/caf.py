@@ -41,6 +41,7 @@ from typing import NamedTuple
 import numpy as np
 
 from drake_slide.checks import check_finite, check_positive, check_shape
+from drake_slide.units import wrap_angle
 
 __all__ = ["CafPrediction", "ConstantAccelerationFilter", "QuadraticFit", "wrap_angle"]
 
@@ -52,11 +53,6 @@ _TWO_PI = 2.0 * math.pi
 # below this (the ratio is invariant to the time scale; it is ~0.1-0.5 for a regular
 # window and 0 for fewer than three distinct times).
 _DEGENERATE_RATIO = 1e-12
-
-
-def wrap_angle(angle):
-    """Wrap angles to (-pi, pi] (scalars or arrays)."""
-    return _PI - np.remainder(_PI - np.asarray(angle, dtype=float), _TWO_PI)
 
 
 class CafPrediction(NamedTuple):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hardware_sim.common.models import exact_arm3r
-from hardware_sim.pinch.executor import StationExecutor, check_joint_limits
+from hardware_sim.pinch.executor import StationExecutor
 from hardware_sim.pinch.hand_motion import (
     minimum_jerk_hand_motion,
     plan_from_hand_motion,
@@ -16,6 +16,7 @@ from hardware_sim.pinch.hand_motion import (
 from hardware_sim.pinch.scenario import load_scenario
 from hardware_sim.pinch.station import build_station
 from planning.pinch.executor import ExecutionResult, RegraspExecutor
+from planning.pinch.plan import check_joint_limits
 
 
 def _plan(scenario, delta, duration, **kwargs):
@@ -46,7 +47,7 @@ def test_execute_moves_to_the_plan_start_runs_it_and_reports(executor):
     result = executor.execute(plan)
     assert isinstance(result, ExecutionResult)
     assert result.success, result.reason
-    approach = result.extra["approach_duration"]
+    approach = result.approach_duration
     assert approach > 0.1, "no slow approach to the plan's start"
     total = 0.4 + scenario.executor.settle_time
     assert result.sim_time == pytest.approx(approach + total, abs=1e-6)
@@ -65,8 +66,6 @@ def test_execute_moves_to_the_plan_start_runs_it_and_reports(executor):
         assert stat.shape == (3,) and np.all(np.isfinite(stat))
     assert np.all(result.hand_tracking_mean_abs[:2] < 1e-3), result.hand_tracking_mean_abs
     assert result.wall_time > 0
-    np.testing.assert_allclose(result.extra["final_error_true"],
-                               result.final_r_f_B_true - plan.r_goal)
 
 
 def test_the_world_keeps_its_state_between_executions(executor):
@@ -76,7 +75,7 @@ def test_the_world_keeps_its_state_between_executions(executor):
     plan = _plan(scenario, [-0.01, 0.01, 0.0], 0.2, start=hand_before)
     result = executor.execute(plan)
     assert result.success, result.reason
-    assert result.extra["approach_duration"] < 0.05
+    assert result.approach_duration < 0.05
     hand_after = executor.station.hand_pose(executor.simulator.get_context())
     np.testing.assert_allclose(hand_after[:2], hand_before[:2] + [-0.01, 0.01], atol=5e-4)
 

@@ -155,7 +155,7 @@ def test_caf_estimate_is_closer_to_the_truth_than_the_newest_raw_sample(moving_r
     data = station.loggers["object.estimate"].FindLog(context).data()
     times, states = (station.loggers["plant_state"].FindLog(context).sample_times(),
                      station.loggers["plant_state"].FindLog(context).data())
-    t0 = result.extra["station_time_plan_start"]
+    t0 = result.station_time_plan_start
     t_query = data[ESTIMATE_LAYOUT["t_query"]]
     window = (t_query > t0 + 0.05) & (t_query < t0 + 0.4)
     plant = station.plant

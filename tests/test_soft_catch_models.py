@@ -11,8 +11,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_slide.resources import models_dir
 from hardware_sim.common.models import make_parser
-from hardware_sim.soft_catch.scenario import SoftCatchScenario
 from hardware_sim.soft_catch import models
+from hardware_sim.soft_catch.scenario import SoftCatchScenario
 
 
 def test_committed_model_files_are_the_generator_output():

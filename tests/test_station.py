@@ -81,8 +81,8 @@ def test_object_sticks_under_a_gentle_hand_motion():
     result = executor.execute(plan_from_hand_motion(
         motion, r_f_B=scenario.initial.grasp.r_f_B, arm=exact_arm3r()))
     assert result.success, result.reason
-    r = result.extra["r_f_B_true_full"]
-    t = result.extra["t_true"]
+    r = result.trace.r_f_B
+    t = result.trace.t
     creep = np.linalg.norm(r[-1, :2] - r[0, :2]) / (t[-1] - t[0])
     assert creep < 1e-6, f"creep {creep * 1e6:.3f} um/s breaks '< 1 um/s'"
     assert abs(r[-1, 2] - r[0, 2]) < 1e-5, "the object turned in the grasp"
@@ -104,9 +104,9 @@ def test_object_slides_under_a_sharp_motion_as_the_coulomb_estimate_predicts():
     result = executor.execute(plan_from_hand_motion(
         motion, r_f_B=scenario.initial.grasp.r_f_B, arm=exact_arm3r()))
     assert result.success, result.reason
-    t = result.extra["t_true"]
-    hand = result.extra["q_hand_actual"][:, :2]
-    obj = result.extra["q_object_true"][:, :2]
+    t = result.trace.t
+    hand = result.trace.q_hand[:, :2]
+    obj = result.trace.q_object[:, :2]
     slip = (hand[-1] - obj[-1]) - (hand[0] - obj[0])
     # Normal forces of App. B: f_N1 = L_S |S| / L on the top pad, f_N1 + m g below.
     normal = 2 * 0.05 * 7.0 / 0.17 + 0.049 * 9.81

@@ -1,39 +1,53 @@
 """The ``drake-slide`` command line: one subcommand per job.
 
-Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
-``run(args) -> int``; this file only wires them up. It is the one module of
-``drake_slide`` allowed to import the layers above (``planning``, ``hardware_sim``).
+Each subcommand lives in its own module of :mod:`drake_slide.app.commands` exposing
+``add_arguments(parser)`` and ``run(args) -> int``; this file only wires them up.
+``drake_slide.app`` is the top layer: it may import ``planning`` and ``hardware_sim``,
+and nothing imports it.
 Inputs at this boundary are metres and degrees (labelled in every ``--help``).
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import sys
 
-# (subcommand, module, one-line help). Order is the order shown in --help.
+from drake_slide.app.commands import (
+    bench,
+    fcmap,
+    identify,
+    iterate,
+    limit_surface,
+    one_dof,
+    plan,
+    regrasp,
+    soft_catch,
+    trials,
+)
+
+# (subcommand, module, one-line help), registered explicitly. Order is the order shown
+# in --help; a test checks that every module of drake_slide.app.commands is listed.
 SUBCOMMANDS = (
-    ("regrasp", "drake_slide.app.commands.regrasp",
+    ("regrasp", regrasp,
      "main job: plan and execute the thesis' pinch regrasp on the simulated ERIN station"),
-    ("trials", "drake_slide.app.commands.trials",
+    ("trials", trials,
      "repeatability: seeded three-iteration regrasp trials on the station, in parallel"),
-    ("plan", "drake_slide.app.commands.plan",
+    ("plan", plan,
      "plan one dynamic pinch regrasp (the 15-variable program, Sec. 4.5)"),
-    ("iterate", "drake_slide.app.commands.iterate",
+    ("iterate", iterate,
      "iterative plan-and-execute on the analytic pinch simulator (Sec. 4.7.2-4.7.3)"),
-    ("one-dof", "drake_slide.app.commands.one_dof",
+    ("one-dof", one_dof,
      "the 1-DOF sliding template: three-phase plan, Theorem 1, iterative error reduction"),
-    ("limit-surface", "drake_slide.app.commands.limit_surface",
+    ("limit-surface", limit_surface,
      "pinch-grasp limit surfaces: numeric integral vs ellipsoid A(gamma), Fig. 4.7 example"),
-    ("fcmap", "drake_slide.app.commands.fcmap",
+    ("fcmap", fcmap,
      "spring-sliding regrasp (ch. 5): FCmap, most robust curve, robust path, simulation"),
-    ("identify", "drake_slide.app.commands.identify",
+    ("identify", identify,
      "identify mu, K1, K2, p01, p02 from a fingertip trajectory file (Sec. 5.7.2)"),
-    ("soft-catch", "drake_slide.app.commands.soft_catch",
+    ("soft-catch", soft_catch,
      "the ch. 3 soft-catch-a-ball demo on the simulated WAM with vision delay and CAF"),
-    ("bench", "drake_slide.app.commands.bench",
+    ("bench", bench,
      "run the benchmarks: medians beside same-run baselines"),
 )
 
@@ -44,13 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Plan and simulate in-hand sliding regrasps with Drake.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, module_name, help_text in SUBCOMMANDS:
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as err:
-            if err.name != module_name:
-                raise
-            continue
+    for name, module, help_text in SUBCOMMANDS:
         p = sub.add_parser(name, help=help_text, description=help_text)
         module.add_arguments(p)
         p.set_defaults(_run=module.run)

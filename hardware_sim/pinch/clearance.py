@@ -18,9 +18,10 @@ import math
 
 import numpy as np
 
+from hardware_sim.common.models import planar_wam_positions
 from hardware_sim.pinch.station import Station, object_pose_in_grasp
 
-__all__ = ["ClearanceChecker", "plan_clearance"]
+__all__ = ["ClearanceChecker"]
 
 
 class ClearanceChecker:
@@ -36,6 +37,9 @@ class ClearanceChecker:
         self._wam = station.models.wam
         self._object_body = station.object_body
         self._pad = station.hand_frame
+        # plan_closest results by plan (identity), so a plan is checked once however many
+        # users (the station planner, the executor) ask.
+        self._plan_cache: dict = {}
         self._object_geometries = set(plant.GetCollisionGeometriesForBody(self._object_body))
         self._arm_geometries = {}
         for index in plant.GetBodyIndices(self._wam):
@@ -78,16 +82,18 @@ class ClearanceChecker:
         return best
 
 
-def plan_clearance(checker: ClearanceChecker, plan, *, dt: float = 0.01,
-                   max_distance: float = 0.1):
-    """Closest object-to-arm approach along a plan, the object at the plan's r_f^B(t):
-    (distance [m], WAM body, time on the plan's clock); (inf, None, None) when nothing
-    came within ``max_distance``."""
-    from hardware_sim.common.models import planar_wam_positions
-
-    t0, t1 = plan.joint_q.start_time(), plan.joint_q.end_time()
-    times = np.append(np.arange(t0, t1, dt), t1)
-    q = planar_wam_positions(np.array([plan.joint_q.value(t)[:, 0] for t in times]))
-    r = np.array([plan.r_f_B.value(t)[:, 0] for t in times])
-    distance, link, t = checker.closest(times - t0, q, r, max_distance=max_distance)
-    return distance, link, t
+    def plan_closest(self, plan, *, dt: float = 0.01, max_distance: float = 0.1):
+        """Closest object-to-arm approach along a plan, the object at the plan's r_f^B(t):
+        (distance [m], WAM body, time on the plan's clock); (inf, None, None) when nothing
+        came within ``max_distance``. Computed once per (plan, dt, max_distance)."""
+        key = (id(plan), float(dt), float(max_distance))
+        cached = self._plan_cache.get(key)
+        if cached is not None and cached[0] is plan:
+            return cached[1]
+        t0, t1 = plan.joint_q.start_time(), plan.joint_q.end_time()
+        times = np.append(np.arange(t0, t1, dt), t1)
+        q = planar_wam_positions(np.array([plan.joint_q.value(t)[:, 0] for t in times]))
+        r = np.array([plan.r_f_B.value(t)[:, 0] for t in times])
+        result = self.closest(times - t0, q, r, max_distance=max_distance)
+        self._plan_cache[key] = (plan, result)
+        return result

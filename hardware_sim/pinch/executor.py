@@ -31,6 +31,7 @@ from pydrake.systems.framework import EventStatus
 
 from drake_slide.params import ArmLimits
 from drake_slide.planar_dynamics import relative_pose_body
+from drake_slide.units import wrap_angle
 from hardware_sim.common.controller import (
     PLANAR_JOINT_INDICES,
     joint_reference,
@@ -41,50 +42,15 @@ from hardware_sim.common.vision import ESTIMATE_LAYOUT
 from hardware_sim.pinch.clearance import ClearanceChecker
 from hardware_sim.pinch.scenario import Scenario
 from hardware_sim.pinch.station import Station, build_station, planar_pose, write_replay
-from planning.pinch.executor import ExecutionResult
-from planning.pinch.plan import DynamicRegraspPlan
+from planning.pinch.executor import ExecutionResult, ExecutionTrace
+from planning.pinch.plan import DynamicRegraspPlan, check_joint_limits
 
-__all__ = ["StationExecutor", "VisionStaleError", "check_joint_limits"]
+__all__ = ["StationExecutor", "VisionStaleError"]
 
-_JOINT_NAMES = (1, 4, 6)
-_TWO_PI = 2.0 * math.pi
 
 
 class VisionStaleError(RuntimeError):
     """The motion capture has not delivered a sample for longer than the filter's max_age."""
-
-
-def _wrap(angle):
-    return np.remainder(np.asarray(angle) + math.pi, _TWO_PI) - math.pi
-
-
-def check_joint_limits(plan: DynamicRegraspPlan, limits: ArmLimits, *, dt: float = 1e-3,
-                       tolerance: float = 1e-9) -> None:
-    """Raise ``ValueError`` when ``plan.joint_q`` breaks a position, velocity or acceleration
-    limit at some time (sampled every ``dt`` and at every knot); names joint, time, limit.
-    """
-    traj = plan.joint_q
-    t0, t1 = traj.start_time(), traj.end_time()
-    times = np.union1d(np.arange(t0, t1, dt), np.asarray(traj.get_segment_times()))
-    kinds = (
-        ("position", traj, limits.position_min, limits.position_max, "rad"),
-        ("velocity", traj.derivative(1), limits.velocity_min, limits.velocity_max, "rad/s"),
-        ("acceleration", traj.derivative(2), limits.acceleration_min,
-         limits.acceleration_max, "rad/s^2"),
-    )
-    for kind, trajectory, low, high, unit in kinds:
-        values = np.column_stack([trajectory.value(t)[:, 0] for t in times])
-        for row, joint in enumerate(_JOINT_NAMES):
-            lo, hi = float(low[row]), float(high[row])
-            scale = tolerance * max(1.0, abs(lo), abs(hi))
-            bad = np.nonzero((values[row] < lo - scale) | (values[row] > hi + scale))[0]
-            if bad.size:
-                i = bad[np.argmax(np.maximum(lo - values[row, bad], values[row, bad] - hi))]
-                raise ValueError(
-                    f"plan.joint_q: WAM joint {joint} {kind} = {values[row, i]:.6g} {unit} at "
-                    f"t = {times[i]:.4f} s breaks '{lo:g} <= q{joint} {kind} <= {hi:g} {unit}' "
-                    "(the executor refuses the plan before simulating)"
-                )
 
 
 class StationExecutor:
@@ -180,7 +146,7 @@ class StationExecutor:
     # ---------------------------------------------------------------- measuring
     def _continuous(self, theta: float) -> float:
         """theta moved by 2 pi multiples to be near the last reported angle."""
-        return self._theta_ref + float(_wrap(theta - self._theta_ref))
+        return self._theta_ref + float(wrap_angle(theta - self._theta_ref))
 
     def _estimate(self):
         return self.station.diagram.GetOutputPort("object.estimate").Eval(
@@ -223,7 +189,7 @@ class StationExecutor:
             self.simulator.get_context()))
         X_WB, X_WF = self._poses_from_positions(q)
         r = relative_pose_body(planar_pose(X_WB), planar_pose(X_WF))
-        r[2] = self._theta_ref + float(_wrap(r[2] - self._theta_ref))
+        r[2] = self._theta_ref + float(wrap_angle(r[2] - self._theta_ref))
         return r
 
     # ---------------------------------------------------------------- executing
@@ -267,28 +233,25 @@ class StationExecutor:
         the object at the plan's r_f^B(t), every ``executor.clearance_check_period``.
         """
         config = self.scenario.executor
-        if self._clearance is None:
-            self._clearance = ClearanceChecker(self.station)
+        checker = self.clearance_checker
         limit, dt = config.min_clearance, config.clearance_check_period
-        start = plan.joint_q.start_time()
-        t_end = t_plan0 + plan.joint_q.end_time() - start
         phases = []
         if t_plan0 > t_begin:
             times = np.append(np.arange(t_begin, t_plan0, dt), t_plan0)
-            phases.append(("the approach to the plan's start", times,
-                           np.tile(self._last_measured, (times.size, 1))))
-        times = np.append(np.arange(t_plan0, t_end, dt), t_end)
-        relative = np.array([plan.r_f_B.value(start + t - t_plan0)[:, 0] for t in times])
-        phases.append(("the plan", times, relative))
-        smallest = math.inf
-        for what, times, relative in phases:
             q = np.array([reference.value(t)[:, 0] for t in times])
-            distance, link, t = self._clearance.closest(times, q, relative,
-                                                        max_distance=limit)
+            distance, link, t = checker.closest(
+                times, q, np.tile(self._last_measured, (times.size, 1)), max_distance=limit)
+            phases.append(("the approach to the plan's start", distance, link,
+                           None if t is None else t - t_plan0))
+        # The plan itself (cached: the station planner has usually checked it already).
+        phases.append(("the plan", *checker.plan_closest(plan, dt=dt,
+                                                          max_distance=limit + 0.1)))
+        smallest = math.inf
+        for what, distance, link, t in phases:
             if distance < limit:
                 raise ValueError(
                     f"plan: the object would come {1e3 * distance:.1f} mm from WAM {link} "
-                    f"during {what} at t = {t - t_plan0:.3f} s on the plan's clock, which "
+                    f"during {what} at t = {t:.3f} s on the plan's clock, which "
                     f"breaks 'clearance >= executor.min_clearance = {1e3 * limit:g} mm' (the "
                     "executor refuses the plan before simulating; a plan that folds the "
                     "elbow sweeps the plate into the arm: plan with a larger "
@@ -296,6 +259,13 @@ class StationExecutor:
                 )
             smallest = min(smallest, distance)
         return smallest
+
+    @property
+    def clearance_checker(self) -> ClearanceChecker:
+        """The object-to-arm distance checker on this station (built on first use)."""
+        if self._clearance is None:
+            self._clearance = ClearanceChecker(self.station)
+        return self._clearance
 
     def _failed_before(self, plan, wall_start) -> ExecutionResult:
         t, why = self._lost
@@ -328,7 +298,7 @@ class StationExecutor:
             v_hand[i] = (V_WF.translational()[0], V_WF.translational()[1],
                          V_WF.rotational()[2])
         r_true = relative_pose_body(q_object, q_hand)
-        r_true[:, 2] = self._theta_ref + np.unwrap(_wrap(r_true[:, 2] - self._theta_ref))
+        r_true[:, 2] = self._theta_ref + np.unwrap(wrap_angle(r_true[:, 2] - self._theta_ref))
         # Measured: CAF estimates at their tick times, hand from the encoders then.
         est_times, estimates = self._logged("object.estimate")
         t_query = estimates[ESTIMATE_LAYOUT["t_query"]]
@@ -341,7 +311,7 @@ class StationExecutor:
             np.zeros((0, 3))
         if len(r_measured):
             r_measured[:, 2] = self._theta_ref + np.unwrap(
-                _wrap(r_measured[:, 2] - self._theta_ref))
+                wrap_angle(r_measured[:, 2] - self._theta_ref))
         stale = estimates[ESTIMATE_LAYOUT["stale"]] > 0.5
         # Finger tracking (Fig. 4.14): actual (encoders + FK) minus planned, plan window.
         t_rel = times - t_plan0
@@ -350,7 +320,7 @@ class StationExecutor:
         planned = np.array([plan.q_hand.value(plan.q_hand.start_time() + t)[:, 0]
                             for t in t_rel[window]]).reshape(-1, 3)
         error = q_hand[window] - planned
-        error[:, 2] = _wrap(error[:, 2])
+        error[:, 2] = wrap_angle(error[:, 2])
         joint_error = (states[: self._nq][list(PLANAR_JOINT_INDICES)][:, window]
                        if window.any() else np.zeros((3, 0)))
         joint_planned = np.array([plan.joint_q.value(plan.joint_q.start_time() + t)[:, 0]
@@ -368,25 +338,6 @@ class StationExecutor:
         final_true = r_true[-1] if n else np.full(3, np.nan)
         if completed:
             self._theta_ref = float(final_measured[2])
-        goal = np.asarray(plan.r_goal, float)
-        extra = {
-            "station_time_plan_start": t_plan0,
-            "approach_duration": approach,
-            "t_true": t_rel,
-            "q_hand_actual": q_hand,  # [x, y, theta] at every plant step, theta wrapped
-            "v_hand_actual": v_hand,  # its time derivative (from the joint velocities)
-            "q_object_true": q_object,
-            "t_measured": t_query - t_plan0,
-            "q_object_measured": q_object_measured,
-            "vision_stale_fraction": float(np.mean(stale)) if stale.size else 1.0,
-            "joint_tracking_mean_abs": (np.mean(np.abs(joint_error), axis=1)
-                                        if joint_error.size else None),
-            "joint_tracking_max_abs": (np.max(np.abs(joint_error), axis=1)
-                                       if joint_error.size else None),
-            "final_error_measured": final_measured - goal,
-            "final_error_true": final_true - goal,
-        }
-        extra["r_f_B_true_full"] = r_true  # at every plant step, times extra["t_true"]
         return ExecutionResult(
             success=success,
             reason=reason,
@@ -400,7 +351,16 @@ class StationExecutor:
             sim_time=t_stop - sim_start,
             wall_time=time.perf_counter() - wall_start,
             failure_time=failure_time,
-            extra=extra,
+            trace=ExecutionTrace(t=t_rel, q_hand=q_hand, q_object=q_object, r_f_B=r_true,
+                                 v_hand=v_hand),
+            q_object_measured=q_object_measured,
+            approach_duration=approach,
+            station_time_plan_start=t_plan0,
+            vision_stale_fraction=float(np.mean(stale)) if stale.size else 1.0,
+            joint_tracking_mean_abs=(np.mean(np.abs(joint_error), axis=1)
+                                     if joint_error.size else None),
+            joint_tracking_max_abs=(np.max(np.abs(joint_error), axis=1)
+                                    if joint_error.size else None),
         )
 
     # ---------------------------------------------------------------- replay

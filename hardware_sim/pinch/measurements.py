@@ -56,7 +56,7 @@ def _creep(delta):
                                       duration=1.0)
     result = executor.execute(plan_from_hand_motion(
         motion, r_f_B=scenario.initial.grasp.r_f_B, arm=exact_arm3r()))
-    r, t = result.extra["r_f_B_true_full"], result.extra["t_true"]
+    r, t = result.trace.r_f_B, result.trace.t
     return hold, np.linalg.norm(r[-1, :2] - r[0, :2]) / (t[-1] - t[0]), result
 
 
@@ -71,9 +71,9 @@ def _slide(friction: float):
                                         hold_before=0.05, hold_after=0.1)
     result = executor.execute(plan_from_hand_motion(
         motion, r_f_B=scenario.initial.grasp.r_f_B, arm=exact_arm3r()))
-    t = result.extra["t_true"]
-    hand = result.extra["q_hand_actual"][:, :2]
-    obj = result.extra["q_object_true"][:, :2]
+    t = result.trace.t
+    hand = result.trace.q_hand[:, :2]
+    obj = result.trace.q_object[:, :2]
     slip = (hand[-1] - obj[-1]) - (hand[0] - obj[0])
     a_f = friction * (2 * 0.05 * 7.0 / 0.17 + 0.049 * 9.81) / 0.049
     return slip, coulomb_slip(t, hand, obj[0], a_f), result
@@ -91,7 +91,7 @@ def _caf_vs_raw():
     data = station.loggers["object.estimate"].FindLog(context).data()
     log = station.loggers["plant_state"].FindLog(context)
     times, states = log.sample_times(), log.data()
-    t0 = result.extra["station_time_plan_start"]
+    t0 = result.station_time_plan_start
     t_query = data[ESTIMATE_LAYOUT["t_query"]]
     plant, fk = station.plant, station.plant.CreateDefaultContext()
     caf, raw = [], []

@@ -2,8 +2,8 @@
 
 For a motion the station executed, :func:`analytic_replay` feeds the hand motion the
 station *actually* produced (finger contact frame from the encoders and the forward
-kinematics, ``extra["q_hand_actual"]``, with its exact velocity from the joint
-velocities, ``extra["v_hand_actual"]``) to the analytic pinch simulator
+kinematics, ``result.trace.q_hand``, with its exact velocity from the joint
+velocities, ``result.trace.v_hand``) to the analytic pinch simulator
 (:func:`drake_slide.pinch_sim.simulate_pinch`: ellipsoidal limit surfaces,
 uniform-pressure pads, rigid stick/slip) from the station's true r_f^B at the plan's
 start, with the station's friction. :func:`compare_execution` reports both final r_f^B
@@ -112,14 +112,14 @@ def _actual_hand_motion(result: ExecutionResult, knot_dt: float
     """The executed finger motion as a :class:`HandMotion` (plan clock, knots every
     ``knot_dt``), and the true r_f^B at its first sample."""
     check_positive("knot_dt", knot_dt)
-    extra = result.extra
-    for key in ("t_true", "q_hand_actual", "v_hand_actual", "r_f_B_true_full"):
-        if key not in extra:
-            raise ValueError(f"result.extra lacks {key!r}: not a StationExecutor result")
-    t = np.asarray(extra["t_true"], float)
-    q = np.array(extra["q_hand_actual"], float)
-    v = np.asarray(extra["v_hand_actual"], float)
-    r_true = np.asarray(extra["r_f_B_true_full"], float)
+    trace = result.trace
+    if trace is None or trace.v_hand is None:
+        raise ValueError("result has no dense trace with hand velocities: not a "
+                         "StationExecutor result")
+    t = np.asarray(trace.t, float)
+    q = np.array(trace.q_hand, float)
+    v = np.asarray(trace.v_hand, float)
+    r_true = np.asarray(trace.r_f_B, float)
     if t.size < 2:
         raise ValueError(f"result has {t.size} hand samples; at least 2 are needed")
     q[:, 2] = np.unwrap(q[:, 2])
@@ -159,7 +159,7 @@ def compare_execution(label: str, result: ExecutionResult, *, mu: float,
                          "nothing to compare")
     params = PinchGraspParams() if params is None else params
     sim = analytic_replay(result, mu=mu, params=params, knot_dt=knot_dt)
-    r0 = np.asarray(result.extra["r_f_B_true_full"], float)[0]
+    r0 = np.asarray(result.trace.r_f_B, float)[0]
     physics = np.asarray(result.final_r_f_B_true, float)
     analytic = np.asarray(sim.final_r_f_B, float).copy()
     analytic[2] = _near(analytic[2], physics[2])
@@ -171,7 +171,7 @@ def compare_execution(label: str, result: ExecutionResult, *, mu: float,
         planned_sim = simulate_pinch(hand, r0, params, mu=mu, settle_time=0.2, **_HOLD)
         planned = np.asarray(planned_sim.final_r_f_B, float).copy()
         planned[2] = _near(planned[2], physics[2])
-    t = np.asarray(result.extra["t_true"], float)
+    t = np.asarray(result.trace.t, float)
     return ModelPhysicsRow(label=label, r_start=r0, physics_final=physics,
                            analytic_final=analytic, difference=difference,
                            analytic_success=bool(sim.success), analytic_reason=sim.reason,

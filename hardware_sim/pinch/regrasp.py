@@ -34,8 +34,9 @@ import time
 import numpy as np
 from pydrake.geometry import Meshcat
 
+from drake_slide.units import mm_deg
 from hardware_sim.common.models import exact_arm3r
-from hardware_sim.pinch.clearance import ClearanceChecker, plan_clearance
+from hardware_sim.pinch.clearance import ClearanceChecker
 from hardware_sim.pinch.executor import StationExecutor
 from hardware_sim.pinch.scenario import Scenario
 from planning.pinch.arm3r import Arm3R
@@ -49,7 +50,6 @@ __all__ = [
     "RegraspRun",
     "StationPlanner",
     "format_table",
-    "mm_deg",
     "run_regrasp",
     "station_arm",
     "summarise",
@@ -87,11 +87,16 @@ class StationPlanner:
         if not self.bands:
             raise ValueError("bands = () breaks 'at least one elbow band'")
         self.used: list = []
+        # Sampling period of the clearance check [s] (the executor's, when made for one,
+        # so that the executor finds each plan already checked).
+        self.check_period = 0.01
 
     @classmethod
     def for_executor(cls, executor: StationExecutor) -> StationPlanner:
         config = executor.scenario.executor
-        return cls(ClearanceChecker(executor.station), min_clearance=config.min_clearance)
+        planner = cls(executor.clearance_checker, min_clearance=config.min_clearance)
+        planner.check_period = config.clearance_check_period
+        return planner
 
     def __call__(self, r_init, r_goal, **kwargs):
         from planning.pinch.regrasp_program import plan_dynamic_regrasp
@@ -106,8 +111,8 @@ class StationPlanner:
                 attempts.append(f"min_elbow_angle {band:g} rad: {plan.reason}")
                 continue
             if self.checker is not None:
-                distance, link, t = plan_clearance(self.checker, plan,
-                                                   max_distance=self.min_clearance + 0.1)
+                distance, link, t = self.checker.plan_closest(
+                    plan, dt=self.check_period, max_distance=self.min_clearance + 0.1)
                 if distance < self.min_clearance:
                     attempts.append(
                         f"min_elbow_angle {band:g} rad: the object comes {1e3 * distance:.1f} "
@@ -125,14 +130,6 @@ class StationPlanner:
         return dataclasses.replace(
             last, success=False, reason="no plan for the station: " + "; ".join(attempts),
             phase_times=np.zeros(3), q_object=None, q_hand=None, r_f_B=None, joint_q=None)
-
-
-def mm_deg(e) -> list:
-    """[x, y, theta] [m, m, rad] -> [mm, mm, deg] floats (None stays None)."""
-    if e is None:
-        return None
-    e = np.asarray(e, float)
-    return [float(e[0] * 1e3), float(e[1] * 1e3), float(math.degrees(e[2]))]
 
 
 @dataclasses.dataclass
@@ -229,16 +226,14 @@ def summarise(run: RegraspRun) -> dict:
             else mm_deg(pose_error(record.r_end_measured, goal)))
         e = record.execution
         if e is not None:
-            extra = e.extra
-            row["approach_duration_s"] = float(extra.get("approach_duration", 0.0))
+            row["approach_duration_s"] = float(e.approach_duration)
             row["plan_duration_s"] = float(np.sum(record.phase_times))
             row["hand_tracking_mean_abs_mm_mm_deg"] = mm_deg(e.hand_tracking_mean_abs)
             row["hand_tracking_std_mm_mm_deg"] = mm_deg(e.hand_tracking_std)
-            row["vision_stale_fraction"] = extra.get("vision_stale_fraction")
-            r_start_true = extra.get("r_f_B_true_full")
-            if r_start_true is not None and len(r_start_true) and record.r_start_true is not None:
+            row["vision_stale_fraction"] = e.vision_stale_fraction
+            if e.trace is not None and len(e.trace.t) and record.r_start_true is not None:
                 # The grasp creeps during the slow approach (after the measurement).
-                row["approach_creep_mm_mm_deg"] = mm_deg(r_start_true[0] - record.r_start_true)
+                row["approach_creep_mm_mm_deg"] = mm_deg(e.trace.r_f_B[0] - record.r_start_true)
         rows.append(row)
     final_true = run.report.final_error
     last = next((r for r in reversed(run.report.records) if r.r_end_measured is not None), None)

@@ -76,6 +76,7 @@ from drake_slide.atomic import atomic_path
 from drake_slide.params import ArmLimits, PinchGraspParams
 from drake_slide.pinch import gamma_max
 from drake_slide.planar_dynamics import relative_pose_body
+from drake_slide.units import rot2, wrap_angle
 from hardware_sim.common import model_sources
 from hardware_sim.common.controller import WamController, add_wam_controller, make_control_plant
 from hardware_sim.common.models import (
@@ -109,11 +110,6 @@ def planar_pose(X: RigidTransform) -> np.ndarray:
     """[x, y, yaw] of a pose in the world plane [m, m, rad]."""
     p = X.translation()
     return np.array([p[0], p[1], RollPitchYaw(X.rotation()).yaw_angle()])
-
-
-def _rotation2(theta: float) -> np.ndarray:
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s], [s, c]])
 
 
 def check_grasp_placement(r_f_B, *, params: PinchGraspParams | None = None,
@@ -181,7 +177,7 @@ def object_pose_in_grasp(X_WF: RigidTransform, r_f_B) -> RigidTransform:
     r = np.asarray(r_f_B, dtype=float)
     q_f = planar_pose(X_WF)
     theta_o = q_f[2] - r[2]
-    p_o = q_f[:2] - _rotation2(theta_o) @ r[:2]
+    p_o = q_f[:2] - rot2(theta_o) @ r[:2]
     z = X_WF.translation()[2] + model_sources.PLATE_THICKNESS / 2
     return RigidTransform(RollPitchYaw(0.0, 0.0, theta_o), [p_o[0], p_o[1], z])
 
@@ -248,7 +244,7 @@ class GroundTruth(LeafSystem):
     def _r_f_B(self, context, output):
         X_WB, X_WF = self._poses(context)
         r = relative_pose_body(planar_pose(X_WB), planar_pose(X_WF))
-        r[2] = math.remainder(r[2], 2 * math.pi)
+        r[2] = wrap_angle(r[2])
         output.SetFromVector(r)
 
 

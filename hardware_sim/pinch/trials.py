@@ -25,6 +25,8 @@ import traceback
 
 import numpy as np
 
+from drake_slide.units import mm_deg
+
 __all__ = [
     "error_array",
     "planning_time_array",
@@ -38,11 +40,6 @@ __all__ = [
 def trial_seed(seed: int, index: int) -> int:
     """The station's ``random_seed`` of trial ``index`` in a set seeded ``seed``."""
     return 1000 * int(seed) + int(index)
-
-
-def _mm_deg(e):
-    return None if e is None else [float(e[0] * 1e3), float(e[1] * 1e3),
-                                   float(math.degrees(e[2]))]
 
 
 def run_trial(index: int, r_init, *, seed: int, iterations: int = 3,
@@ -63,7 +60,7 @@ def run_trial(index: int, r_init, *, seed: int, iterations: int = 3,
     scenario.visualization.meshcat = False
     scenario.visualization.replay_html = ""
     out = {"trial": int(index), "random_seed": scenario.random_seed,
-           "r_init_mm_mm_deg": _mm_deg(r_init)}
+           "r_init_mm_mm_deg": mm_deg(r_init)}
     try:
         run = run_regrasp(scenario=scenario, iterations=iterations)
     except ValueError as error:  # a plan refused by the executor, an invalid placement
@@ -140,7 +137,7 @@ def run_trials(n: int = 10, *, iterations: int = 3, workers: int = 2, seed: int 
                     traceback.print_exception(error, file=sys.stderr)
                     done({"trial": i, "completed": False, "failure": f"worker crashed: "
                           f"{error!r}", "iterations": [], "r_init_mm_mm_deg":
-                          _mm_deg(starts[i]), "random_seed": trial_seed(seed, i)})
+                          mm_deg(starts[i]), "random_seed": trial_seed(seed, i)})
     return [results[i] for i in range(n)]
 
 

@@ -15,7 +15,35 @@ import numpy as np
 
 from planning.pinch.plan import DynamicRegraspPlan
 
-__all__ = ["ExecutionResult", "RegraspExecutor"]
+__all__ = ["ExecutionResult", "ExecutionTrace", "RegraspExecutor"]
+
+
+@dataclasses.dataclass
+class ExecutionTrace:
+    """Dense signals of one execution at every simulator step, on the plan's clock.
+
+    ``q_hand`` is what the executor's own kinematics report (encoders + forward kinematics
+    on the station), ``q_object`` and ``r_f_B`` are ground truth (simulation only).
+    """
+
+    # Sample times [s] (0 = start of the planned motion), shape (N,).
+    t: np.ndarray
+    # Finger contact frame [x, y, theta] in the world [m, m, rad], shape (N, 3).
+    q_hand: np.ndarray
+    # Object CM pose [x, y, theta] in the world [m, m, rad], shape (N, 3).
+    q_object: np.ndarray
+    # Relative pose r_f^B [m, m, rad], shape (N, 3), theta unwrapped.
+    r_f_B: np.ndarray
+    # Time derivative of q_hand [m/s, m/s, rad/s], shape (N, 3), when known.
+    v_hand: np.ndarray | None = None
+
+    def __post_init__(self):
+        n = len(self.t)
+        for name in ("q_hand", "q_object", "r_f_B", "v_hand"):
+            value = getattr(self, name)
+            if value is not None and np.shape(value) != (n, 3):
+                raise ValueError(f"ExecutionTrace.{name} has shape {np.shape(value)}, "
+                                 f"expected ({n}, 3) for {n} samples")
 
 
 @dataclasses.dataclass
@@ -43,8 +71,28 @@ class ExecutionResult:
     wall_time: float = 0.0
     # Time at which the experiment failed, if it did [s].
     failure_time: float | None = None
-    # Anything else an executor wants to report (figures, logs).
-    extra: dict = dataclasses.field(default_factory=dict)
+    # Dense signals at every simulator step (simulating executors), else None.
+    trace: ExecutionTrace | None = None
+    # Measured object CM pose [x, y, theta] at the times ``t`` (vision + filter), or None.
+    q_object_measured: np.ndarray | None = None
+    # Seconds spent moving to the plan's start before it ran (station executors) [s].
+    approach_duration: float = 0.0
+    # Simulator time at which the plan's clock starts [s], when there is one simulator clock.
+    station_time_plan_start: float | None = None
+    # Fraction of the filter's estimates over the plan that were flagged stale, or None.
+    vision_stale_fraction: float | None = None
+    # WAM joints 1, 4, 6 tracking error over the plan: mean and max absolute [rad], or None.
+    joint_tracking_mean_abs: np.ndarray | None = None
+    joint_tracking_max_abs: np.ndarray | None = None
+    # Stick/slip switching events of an event-based simulator (analytic executor).
+    events: list = dataclasses.field(default_factory=list)
+
+    def final_error(self, r_goal, *, truth: bool = True) -> np.ndarray:
+        """Final relative pose minus ``r_goal`` [m, m, rad] (ground truth or measured)."""
+        final = self.final_r_f_B_true if truth else self.final_r_f_B_measured
+        if final is None:
+            raise ValueError("this execution has no ground truth; use truth=False")
+        return np.asarray(final, float) - np.asarray(r_goal, float)
 
 
 @runtime_checkable

@@ -20,7 +20,8 @@ import numpy as np
 from drake_slide.checks import as_float_array, check_positive
 from drake_slide.params import PinchGraspParams
 from drake_slide.pinch_sim import HandMotion, simulate_pinch
-from planning.pinch.executor import ExecutionResult, RegraspExecutor
+from drake_slide.units import m_deg, mm_deg, wrap_angle
+from planning.pinch.executor import ExecutionResult, ExecutionTrace, RegraspExecutor
 from planning.pinch.plan import DynamicRegraspPlan
 
 __all__ = [
@@ -94,8 +95,8 @@ class IterationReport:
                 "plan_reason": rec.plan_reason,
                 "planning_time_s": rec.planning_time,
                 "phase_times_s": [float(v) for v in rec.phase_times],
-                "error_before_mm_mm_deg": _mm_deg(before),
-                "error_after_mm_mm_deg": None if after is None else _mm_deg(after),
+                "error_before_mm_mm_deg": mm_deg(before),
+                "error_after_mm_mm_deg": None if after is None else mm_deg(after),
                 "execution_success": None if rec.execution is None else rec.execution.success,
                 "execution_reason": None if rec.execution is None else rec.execution.reason,
                 "sim_time_s": None if rec.execution is None else rec.execution.sim_time,
@@ -103,19 +104,11 @@ class IterationReport:
             })
         final = self.final_error
         return {
-            "r_goal_m_m_deg": _m_deg(self.r_goal),
+            "r_goal_m_m_deg": m_deg(self.r_goal),
             "stopped_because": self.stopped_because,
-            "final_error_mm_mm_deg": None if final is None else _mm_deg(final),
+            "final_error_mm_mm_deg": None if final is None else mm_deg(final),
             "iterations": rows,
         }
-
-
-def _mm_deg(e) -> list:
-    return [float(e[0] * 1e3), float(e[1] * 1e3), float(math.degrees(e[2]))]
-
-
-def _m_deg(r) -> list:
-    return [float(r[0]), float(r[1]), float(math.degrees(r[2]))]
 
 
 def iterate_regrasp(
@@ -281,7 +274,7 @@ class AnalyticExecutor:
         measured = sim.r_f_B + noise
         q_planned, _, _ = planned(sim.t)
         dev = sim.q_hand - q_planned
-        dev[:, 2] = np.remainder(dev[:, 2] + math.pi, 2 * math.pi) - math.pi
+        dev[:, 2] = wrap_angle(dev[:, 2])
         if sim.success:
             self._r_true = sim.final_r_f_B.copy()
         final_measured = self.measure_relative_pose() if sim.success else measured[-1]
@@ -298,5 +291,7 @@ class AnalyticExecutor:
             sim_time=float(sim.t[-1] - sim.t[0]),
             wall_time=time.perf_counter() - start,
             failure_time=sim.failure_time,
-            extra={"events": sim.events, "q_hand_actual": sim.q_hand, "q_object": sim.q_object},
+            trace=ExecutionTrace(t=sim.t, q_hand=sim.q_hand, q_object=sim.q_object,
+                                 r_f_B=sim.r_f_B),
+            events=list(sim.events),
         )

@@ -22,7 +22,17 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_slide.atomic import atomic_path
 from drake_slide.params import ArmLimits, PinchGraspParams, dump_params, load_params
 
-__all__ = ["DynamicRegraspPlan", "PlanValidation", "hermite", "load_plan"]
+__all__ = [
+    "DynamicRegraspPlan",
+    "PlanValidation",
+    "check_joint_limits",
+    "hermite",
+    "joint_limit_margins",
+    "load_plan",
+]
+
+# WAM joints of the planar 3R arm, in the order of joint_q's rows.
+PLANAR_JOINT_NAMES = (1, 4, 6)
 
 
 def hermite(t: np.ndarray, values: np.ndarray, derivatives: np.ndarray) -> PiecewisePolynomial:
@@ -164,4 +174,56 @@ def load_plan(path: str | Path) -> DynamicRegraspPlan:
                 data["decision_variables"] if "decision_variables" in data.files else None
             ),
             **trajectories,
+        )
+
+
+def joint_limit_margins(joint_q: PiecewisePolynomial, limits: ArmLimits, times) -> dict:
+    """Signed position/velocity/acceleration limit margins (>= 0 satisfied) of a joint
+    trajectory sampled at ``times``: per kind an (N, 6) array, columns
+    [q - low (joints 1, 4, 6), high - q (joints 1, 4, 6)] (the layout of
+    :meth:`planning.pinch.arm3r.Arm3R.limit_margins`)."""
+    times = np.asarray(times, float)
+    kinds = (
+        ("joint_position", joint_q, limits.position_min, limits.position_max),
+        ("joint_velocity", joint_q.derivative(1), limits.velocity_min, limits.velocity_max),
+        ("joint_acceleration", joint_q.derivative(2), limits.acceleration_min,
+         limits.acceleration_max),
+    )
+    out = {}
+    for kind, trajectory, low, high in kinds:
+        values = np.array([trajectory.value(t)[:, 0] for t in times]).reshape(-1, 3)
+        out[kind] = np.concatenate([values - np.asarray(low), np.asarray(high) - values], 1)
+    return out
+
+
+_UNITS = {"joint_position": "rad", "joint_velocity": "rad/s", "joint_acceleration": "rad/s^2"}
+
+
+def check_joint_limits(plan: DynamicRegraspPlan, limits: ArmLimits, *, dt: float = 1e-3,
+                       tolerance: float = 1e-9) -> None:
+    """Raise ``ValueError`` when ``plan.joint_q`` breaks a position, velocity or acceleration
+    limit at some time (sampled every ``dt`` and at every knot); names joint, time, limit.
+    """
+    traj = plan.joint_q
+    t0, t1 = traj.start_time(), traj.end_time()
+    times = np.union1d(np.arange(t0, t1, dt), np.asarray(traj.get_segment_times()))
+    bounds = {"joint_position": (limits.position_min, limits.position_max),
+              "joint_velocity": (limits.velocity_min, limits.velocity_max),
+              "joint_acceleration": (limits.acceleration_min, limits.acceleration_max)}
+    for kind, margins in joint_limit_margins(traj, limits, times).items():
+        low, high = bounds[kind]
+        scale = tolerance * np.maximum(1.0, np.maximum(np.abs(low), np.abs(high)))
+        worst = margins + np.concatenate([scale, scale])
+        if np.min(worst) >= 0:
+            continue
+        i, column = np.unravel_index(np.argmin(worst), worst.shape)
+        row = column % 3
+        lo, hi = float(low[row]), float(high[row])
+        value = margins[i, row] + lo if column < 3 else hi - margins[i, column]
+        name, unit = kind.removeprefix("joint_"), _UNITS[kind]
+        joint = PLANAR_JOINT_NAMES[row]
+        raise ValueError(
+            f"plan.joint_q: WAM joint {joint} {name} = {value:.6g} {unit} at "
+            f"t = {times[i]:.4f} s breaks '{lo:g} <= q{joint} {name} <= {hi:g} {unit}' "
+            "(the executor refuses the plan before simulating)"
         )

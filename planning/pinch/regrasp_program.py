@@ -55,6 +55,7 @@ from drake_slide.limit_surface import GraspLimitSurface
 from drake_slide.params import ArmLimits, PinchGraspParams
 from drake_slide.pinch import PinchGrasp
 from drake_slide.planar_dynamics import relative_to_world
+from drake_slide.units import wrap_angle
 from planning.pinch.arm3r import Arm3R
 from planning.pinch.plan import DynamicRegraspPlan, hermite
 
@@ -263,7 +264,7 @@ class RegraspProblem:
         self._check_grasp("r_init", self.r_init)
         self._check_grasp("r_goal", self.r_goal)
         delta = self.r_goal - self.r_init
-        delta[2] = math.remainder(delta[2], 2 * math.pi)  # shortest rotation
+        delta[2] = wrap_angle(delta[2])  # shortest rotation
         self.delta = delta
         tol_p, tol_th = config.min_regrasp
         if np.hypot(delta[0], delta[1]) < tol_p and abs(delta[2]) < tol_th:
@@ -873,7 +874,8 @@ def plan_dynamic_regrasp(
     if validate:
         from planning.pinch.validation import validate_plan
 
-        plan.validation = validate_plan(plan, problem=problem)
+        plan.validation = validate_plan(
+            plan, joint_margins=exact_joint_margins(problem, plan.decision_variables))
         if not plan.validation.valid and refine:
             # Constraints hold at the samples but not everywhere: re-solve once with twice
             # the samples, starting from this solution.
@@ -918,7 +920,8 @@ def _refined(problem, config, z, elapsed, knot_dt, base, first_validation):
                 if k not in ("utilisation", "slip_margin") and v > config.feasibility_tolerance]
     if not failures:
         plan = build_plan(finer, z, knot_dt=knot_dt, **base)
-        plan.validation = validate_plan(plan, problem=finer)
+        plan.validation = validate_plan(
+            plan, joint_margins=exact_joint_margins(finer, plan.decision_variables))
         if plan.validation.valid:
             plan.reason = (f"solved by {config.solver} in {elapsed:.3f} s, refined to "
                            f"{config.n_stick_samples}/{config.n_slide_nodes} samples")
@@ -930,6 +933,17 @@ def _refined(problem, config, z, elapsed, knot_dt, base, first_validation):
         phase_times=np.zeros(3), q_object=None, q_hand=None, r_f_B=None, joint_q=None,
         validation=first_validation, **base,
     )
+
+
+def exact_joint_margins(problem: RegraspProblem, z: np.ndarray):
+    """``t -> joint-limit margins`` of the closed-form motion of ``z`` (for validation)."""
+
+    def margins(t):
+        motion = dense_motion(problem, z, t)
+        joints = problem.arm.joint_motion(motion["q_f"], motion["q_f_dot"], motion["q_f_ddot"])
+        return problem.arm.limit_margins(joints, scale=1.0)
+
+    return margins
 
 
 def dense_motion(problem: RegraspProblem, z: np.ndarray, t: np.ndarray):

@@ -18,7 +18,8 @@ import math
 import numpy as np
 
 from drake_slide.pinch_sim import HandMotion, simulate_pinch
-from planning.pinch.plan import DynamicRegraspPlan, PlanValidation
+from drake_slide.units import wrap_angle
+from planning.pinch.plan import DynamicRegraspPlan, PlanValidation, joint_limit_margins
 
 __all__ = ["validate_plan", "GOAL_TOLERANCE"]
 
@@ -29,9 +30,14 @@ GOAL_TOLERANCE = (5e-4, math.radians(0.5))
 EVENT_TOLERANCE = 2e-3
 
 
-def validate_plan(plan: DynamicRegraspPlan, *, problem=None, mu: float | None = None,
+def validate_plan(plan: DynamicRegraspPlan, *, joint_margins=None, mu: float | None = None,
                   check_dt: float = 1e-3) -> PlanValidation:
-    """Forward-simulate ``plan`` and check goal, sticking and joint limits (see module doc)."""
+    """Forward-simulate ``plan`` and check goal, sticking and joint limits (see module doc).
+
+    ``joint_margins(t) -> dict`` gives the exact joint-limit margins at times ``t`` on the
+    plan's clock (the planner passes its closed-form motion); without it the margins come
+    from sampling ``plan.joint_q`` (:func:`planning.pinch.plan.joint_limit_margins`).
+    """
     plan.require_success()
     failures = []
     t1, t2, _ = plan.phase_times
@@ -40,7 +46,7 @@ def validate_plan(plan: DynamicRegraspPlan, *, problem=None, mu: float | None = 
     if not sim.success:
         failures.append(f"forward simulation failed: {sim.reason}")
     error = sim.final_r_f_B - plan.r_goal
-    error[2] = math.remainder(error[2], 2 * math.pi)
+    error[2] = wrap_angle(error[2])
     if np.hypot(error[0], error[1]) > GOAL_TOLERANCE[0] or abs(error[2]) > GOAL_TOLERANCE[1]:
         failures.append(
             f"final r_f^B misses the goal by [{error[0] * 1e3:.3f} mm, {error[1] * 1e3:.3f} mm, "
@@ -65,26 +71,13 @@ def validate_plan(plan: DynamicRegraspPlan, *, problem=None, mu: float | None = 
             )
     # Joint limits on a 1 ms grid from the closed-form motion.
     margins = {}
-    if problem is not None:
-        from planning.pinch.regrasp_program import dense_motion
-
+    if joint_margins is not None:
         t = np.arange(0.0, plan.total_time, check_dt)
         t = np.unique(np.concatenate([t, [t1, t1 + t2, plan.total_time]]))
-        motion = dense_motion(problem, plan.decision_variables, t)
-        joints = problem.arm.joint_motion(motion["q_f"], motion["q_f_dot"], motion["q_f_ddot"])
-        raw = problem.arm.limit_margins(joints, scale=1.0)
+        raw = joint_margins(t)
     else:
         t = np.arange(0.0, plan.total_time, check_dt)
-        q = np.array([plan.joint_q.value(ti).ravel() for ti in t])
-        qd = np.array([plan.joint_q.derivative(1).value(ti).ravel() for ti in t])
-        qdd = np.array([plan.joint_q.derivative(2).value(ti).ravel() for ti in t])
-        lim = plan.limits
-        raw = {
-            "joint_position": np.concatenate([q - lim.position_min, lim.position_max - q], 1),
-            "joint_velocity": np.concatenate([qd - lim.velocity_min, lim.velocity_max - qd], 1),
-            "joint_acceleration": np.concatenate(
-                [qdd - lim.acceleration_min, lim.acceleration_max - qdd], 1),
-        }
+        raw = joint_limit_margins(plan.joint_q, plan.limits, plan.joint_q.start_time() + t)
     for kind, values in raw.items():
         worst = float(-np.min(values))
         margins[kind] = worst

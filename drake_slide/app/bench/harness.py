@@ -11,24 +11,13 @@ from __future__ import annotations
 
 import dataclasses
 import fnmatch
-import importlib
 import json
 import time
 from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["BenchResult", "compare", "register", "run_benchmarks", "time_calls"]
-
-# Modules whose import registers benchmarks (imports point upward only from here, as the
-# CLI does; the mechanics modules never import this list).
-BENCHMARK_MODULES = (
-    "drake_slide.app.bench.mechanics",  # limit surfaces, pinch model, analytic pinch simulator
-    "drake_slide.app.bench.caf",  # constant acceleration filter
-    "drake_slide.app.bench.planner",  # 15-variable dynamic regrasp program
-    "drake_slide.app.bench.spring",  # FCmap and parameter identification (ch. 5)
-    "drake_slide.app.bench.station",  # station real-time factor, main job wall time
-)
+__all__ = ["BenchResult", "collect", "compare", "register", "run_benchmarks", "time_calls"]
 
 
 @dataclasses.dataclass
@@ -65,19 +54,33 @@ class BenchResult:
         return out
 
 
-_REGISTRY: dict[str, tuple[str, Callable[[bool], BenchResult]]] = {}
-
-
 def register(name: str, description: str):
-    """Register ``func(quick: bool) -> BenchResult`` under ``name``."""
+    """Mark ``func(quick: bool) -> BenchResult`` as the benchmark ``name``.
+
+    Marking has no side effect: :func:`collect` finds the marked functions of the modules
+    that :mod:`drake_slide.app.bench.catalog` lists explicitly.
+    """
 
     def decorator(func):
-        if name in _REGISTRY:
-            raise ValueError(f"benchmark '{name}' is registered twice")
-        _REGISTRY[name] = (description, func)
+        func.benchmark = (name, description)
         return func
 
     return decorator
+
+
+def collect(modules) -> dict[str, tuple[str, Callable[[bool], BenchResult]]]:
+    """``{name: (description, func)}`` of the benchmarks marked in ``modules``."""
+    registry: dict = {}
+    for module in modules:
+        for value in vars(module).values():
+            mark = getattr(value, "benchmark", None)
+            if not (callable(value) and isinstance(mark, tuple)):
+                continue
+            name, description = mark
+            if name in registry and registry[name][1] is not value:
+                raise ValueError(f"benchmark '{name}' is registered twice")
+            registry[name] = (description, value)
+    return registry
 
 
 def time_calls(func: Callable[[], object], calls: int = 1) -> float:
@@ -129,19 +132,9 @@ def compare(
     )
 
 
-def _load_registry() -> dict:
-    for module in BENCHMARK_MODULES:
-        importlib.import_module(module)
-    return _REGISTRY
-
-
-def available_benchmarks() -> list[str]:
-    return sorted(_load_registry())
-
-
-def run_benchmarks(pattern: str = "*", *, quick: bool = False, progress=None) -> list[BenchResult]:
-    """Run every registered benchmark whose name matches the glob ``pattern``."""
-    registry = _load_registry()
+def run_benchmarks(registry: dict, pattern: str = "*", *, quick: bool = False,
+                   progress=None) -> list[BenchResult]:
+    """Run every benchmark of ``registry`` (see :func:`collect`) matching the glob ``pattern``."""
     names = [n for n in sorted(registry) if fnmatch.fnmatch(n, pattern)]
     if not names:
         raise ValueError(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from drake_slide.app.bench import catalog
 from drake_slide.app.bench import harness as bench
 
 
@@ -18,11 +19,12 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     if args.list:
-        for name in bench.available_benchmarks():
+        for name in sorted(catalog.registry()):
             print(name)
         return 0
     results = bench.run_benchmarks(
-        args.only, quick=args.quick, progress=lambda msg: print(msg, file=sys.stderr)
+        catalog.registry(), args.only, quick=args.quick,
+        progress=lambda msg: print(msg, file=sys.stderr),
     )
     if args.json:
         print(bench.results_json(results))

@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_slide.units import m_deg, mm_deg
+
 # The thesis' one-shot example (Sec. 4.7.1) in command-line units [m, m, deg].
 THESIS_INIT_M_M_DEG = (-0.011, -0.022, 164.0)
 THESIS_GOAL_M_M_DEG = (0.0, 0.0, 180.0)
@@ -79,14 +81,6 @@ def _planning_params(mu):
     return params
 
 
-def _mm_mm_deg(e) -> list:
-    return [float(1e3 * e[0]), float(1e3 * e[1]), float(math.degrees(e[2]))]
-
-
-def _m_m_deg(r) -> list:
-    return [float(r[0]), float(r[1]), float(math.degrees(r[2]))]
-
-
 def plan_summary(plan, *, config, wall_time: float) -> dict:
     """JSON-ready summary of a plan (success or failure), units in the key names."""
     res = dict(plan.constraint_residuals)
@@ -98,8 +92,8 @@ def plan_summary(plan, *, config, wall_time: float) -> dict:
         "reason": plan.reason,
         "solver": plan.solver,
         "solver_status": plan.solver_status,
-        "r_init_m_m_deg": _m_m_deg(plan.r_init),
-        "r_goal_m_m_deg": _m_m_deg(plan.r_goal),
+        "r_init_m_m_deg": m_deg(plan.r_init),
+        "r_goal_m_m_deg": m_deg(plan.r_goal),
         "planning_mu": float(plan.params.mu),
         "phase_times_s": [float(v) for v in plan.phase_times],
         "thesis_phase_times_s": list(THESIS_PHASE_TIMES),
@@ -119,7 +113,7 @@ def plan_summary(plan, *, config, wall_time: float) -> dict:
     if plan.validation is not None:
         v = plan.validation
         summary["validated"] = bool(v.valid)
-        summary["validated_final_error_mm_mm_deg"] = _mm_mm_deg(v.final_error)
+        summary["validated_final_error_mm_mm_deg"] = mm_deg(v.final_error)
         summary["validation_failures"] = list(v.failures)
         summary["sticking_held"] = bool(v.sticking_held)
         summary["joint_limit_margin"] = {k: float(x) for k, x in v.joint_limit_margin.items()}

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_slide.atomic import atomic_path
+from drake_slide.units import mm_deg_rows, rot2, wrap_angle
 
 __all__ = [
     "iteration_figure",
@@ -80,16 +81,11 @@ def _shade_slide(ax, plan, *, label: str | None = None) -> None:
     ax.axvspan(t1, t12, color=_SLIDE_COLOR, alpha=0.5, lw=0, label=label)
 
 
-def _rotation(theta):
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s], [s, c]])
-
-
 def _object_outline(q_o, size) -> np.ndarray:
     """Closed polygon (5, 2) of the plate outline at pose q_o = [x, y, theta]."""
     lx, ly = 0.5 * np.asarray(size, float)
     corners = np.array([[lx, ly], [-lx, ly], [-lx, -ly], [lx, -ly], [lx, ly]])
-    return q_o[:2] + corners @ _rotation(q_o[2]).T
+    return q_o[:2] + corners @ rot2(q_o[2]).T
 
 
 def _finger_line(q_f, length: float = FINGER_LINE) -> np.ndarray:
@@ -99,7 +95,7 @@ def _finger_line(q_f, length: float = FINGER_LINE) -> np.ndarray:
 
 
 def _draw_body_axes(ax, q_o, length: float = 0.03) -> None:
-    rot = _rotation(q_o[2])
+    rot = rot2(q_o[2])
     for column, color in ((0, "red"), (1, "green")):
         d = rot[:, column] * length
         ax.annotate("", xy=(q_o[0] + d[0], q_o[1] + d[1]), xytext=(q_o[0], q_o[1]),
@@ -294,11 +290,6 @@ def write_plan_figures(plan, out_dir, *, limit_scale: float | None = None) -> li
     ]
 
 
-def _mm_deg(rows) -> np.ndarray:
-    rows = np.atleast_2d(np.asarray(rows, float))
-    return np.column_stack([1e3 * rows[:, 0], 1e3 * rows[:, 1], np.degrees(rows[:, 2])])
-
-
 def iteration_figure(report):
     """Fig. 4.15: planned (dashed) and actual (solid) r_f^B(t) of each iteration, two views.
 
@@ -308,17 +299,17 @@ def iteration_figure(report):
     fig = _new_figure(12.0, 5.5)
     views = ((25, -60), (10, 20))
     axes = [fig.add_subplot(1, 2, i + 1, projection="3d") for i in range(2)]
-    goal = _mm_deg(report.r_goal)[0]
+    goal = mm_deg_rows(report.r_goal)[0]
     for ax, (elev, azim) in zip(axes, views):
         for rec in report.records:
             if rec.plan is None or rec.execution is None:
                 continue
             color = _ITERATION_COLORS[rec.index % len(_ITERATION_COLORS)]
             plan = rec.plan
-            planned = _mm_deg(_sample(plan.r_f_B, _times(plan, 300)))
+            planned = mm_deg_rows(_sample(plan.r_f_B, _times(plan, 300)))
             ex = rec.execution
             actual = ex.r_f_B_true if ex.r_f_B_true is not None else ex.r_f_B_measured
-            actual = _mm_deg(actual)
+            actual = mm_deg_rows(actual)
             actual[:, 2] = np.degrees(np.unwrap(np.radians(actual[:, 2])))
             ax.plot(*planned.T, ls="--", color=color, lw=1.0)
             ax.plot(*actual.T, color=color, lw=1.6, label=f"iteration {rec.index}")
@@ -367,16 +358,16 @@ def repeatability_figure(reports):
     error = [[] for _ in range(iterations + 1)]
     for report in reports:
         if report.records:
-            error[0].append(_mm_deg(report.records[0].error_before(report.r_goal))[0])
+            error[0].append(mm_deg_rows(report.records[0].error_before(report.r_goal))[0])
         for rec in report.records:
             after = rec.error_after(report.r_goal)
             if after is None:
                 continue
             before = rec.error_before(report.r_goal)
             delta = after - before
-            delta[2] = math.remainder(delta[2], 2 * math.pi)
-            change[rec.index].append(_mm_deg(delta)[0])
-            error[rec.index + 1].append(_mm_deg(after)[0])
+            delta[2] = wrap_angle(delta[2])
+            change[rec.index].append(mm_deg_rows(delta)[0])
+            error[rec.index + 1].append(mm_deg_rows(after)[0])
     fig = _new_figure(12.0, 7.0)
     axis_names = ("x [mm]", "y [mm]", "theta [deg]")
     for col in range(3):

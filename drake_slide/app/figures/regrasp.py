@@ -57,8 +57,8 @@ def relative_pose_figure(record, *, title: str = ""):
     t_ref = np.linspace(0.0, plan.total_time, 400)
     ref = _sample(plan.r_f_B, t_ref)
     measured = np.array(e.r_f_B_measured, float).reshape(-1, 3)
-    t_true = np.asarray(e.extra.get("t_true", []), float)
-    true = np.asarray(e.extra.get("r_f_B_true_full", np.zeros((0, 3))), float).reshape(-1, 3)
+    t_true = np.zeros(0) if e.trace is None else np.asarray(e.trace.t, float)
+    true = np.zeros((0, 3)) if e.trace is None else np.asarray(e.trace.r_f_B, float)
     fig = _new_figure(6.4, 6.6)
     axes = fig.subplots(3, 1, sharex=True)
     for i, ax in enumerate(axes):
@@ -87,8 +87,8 @@ def finger_tracking_figure(record, *, title: str = ""):
     plan, e = record.plan, record.execution
     t_ref = np.linspace(0.0, plan.total_time, 400)
     ref = _sample(plan.q_hand, t_ref)
-    t = np.asarray(e.extra["t_true"], float)
-    actual = np.array(e.extra["q_hand_actual"], float).reshape(-1, 3)
+    t = np.asarray(e.trace.t, float)
+    actual = np.array(e.trace.q_hand, float).reshape(-1, 3)
     if actual.size:
         actual[:, 2] = _near(actual[:, 2], ref[0, 2])
     window = (t >= 0.0) & (t <= plan.total_time)
@@ -141,8 +141,8 @@ def iterations_figure(records, *, title: str = ""):
             if measured.size:
                 ax.plot(measured[:, 0], measured[:, 1], measured[:, 2], "-", color=color,
                         lw=0.5, alpha=0.3)
-            true = np.asarray(e.extra.get("r_f_B_true_full", np.zeros((0, 3))),
-                              float).reshape(-1, 3) * _SCALE
+            true = (np.zeros((0, 3)) if e.trace is None
+                    else np.asarray(e.trace.r_f_B, float) * _SCALE)
             actual = true if true.size else measured
             if actual.size:
                 ax.plot(actual[:, 0], actual[:, 1], actual[:, 2], "-", color=color, lw=1.6,
