@@ -26,13 +26,14 @@ __all__ = [
     "ArmLimits",
     "PinchGraspParams",
     "SpringGraspParams",
+    "array_field",
     "dump_params",
     "load_params",
 ]
 
 
-def _array(*values: float):
-    """A dataclass default factory for a float array."""
+def array_field(*values: float):
+    """A dataclass field defaulting to ``np.array(values)`` (a fresh array per instance)."""
     return dataclasses.field(default_factory=lambda: np.array(values, dtype=float))
 
 
@@ -47,7 +48,7 @@ class PinchGraspParams:
     # Object mass m [kg].
     object_mass: float = 0.049
     # Object planar dimensions (length, width) [m].
-    object_size: np.ndarray = _array(0.12, 0.09)
+    object_size: np.ndarray = array_field(0.12, 0.09)
     # Object inertia I about its centre of mass, about the plane normal [kg m^2].
     object_inertia: float = 2.78e-4
     # Angle alpha between the plane of motion and the horizontal plane [rad].
@@ -68,7 +69,7 @@ class PinchGraspParams:
     # Radius a of the circular contact patches [m].
     patch_radius: float = 0.0254
     # Link lengths of the planar 3R arm made of WAM joints 1, 4 and 6 [m].
-    link_lengths: np.ndarray = _array(0.552, 0.303, 0.287)
+    link_lengths: np.ndarray = array_field(0.552, 0.303, 0.287)
     # Constant c of the maximum frictional moment s3 = c a mu |f_N| (App. B.2.2) [-].
     moment_constant: float = 0.63
 
@@ -126,14 +127,14 @@ class ArmLimits:
     """
 
     # Joint position limits [rad] for joints (1, 4, 6).
-    position_min: np.ndarray = _array(-2.6, -0.9, -1.6)
-    position_max: np.ndarray = _array(2.6, 3.1, 1.6)
+    position_min: np.ndarray = array_field(-2.6, -0.9, -1.6)
+    position_max: np.ndarray = array_field(2.6, 3.1, 1.6)
     # Joint velocity limits [rad/s] (Table 4.1).
-    velocity_min: np.ndarray = _array(-2.0, -5.0, -20.0)
-    velocity_max: np.ndarray = _array(2.0, 5.0, 20.0)
+    velocity_min: np.ndarray = array_field(-2.0, -5.0, -20.0)
+    velocity_max: np.ndarray = array_field(2.0, 5.0, 20.0)
     # Joint acceleration limits [rad/s^2] (Table 4.1).
-    acceleration_min: np.ndarray = _array(-12.0, -80.0, -100.0)
-    acceleration_max: np.ndarray = _array(12.0, 80.0, 100.0)
+    acceleration_min: np.ndarray = array_field(-12.0, -80.0, -100.0)
+    acceleration_max: np.ndarray = array_field(12.0, 80.0, 100.0)
 
     def __post_init__(self):
         self.validate()
@@ -186,9 +187,9 @@ class SpringGraspParams:
     # Stiffness of finger 2 in H [N/m].
     stiffness_2: np.ndarray = _matrix([[150.23, 0.0], [0.0, 105.94]])
     # Rest point p_01 of finger 1 in H [m].
-    rest_point_1: np.ndarray = _array(-0.0255, 0.0397)
+    rest_point_1: np.ndarray = array_field(-0.0255, 0.0397)
     # Rest point p_02 of finger 2 in H [m].
-    rest_point_2: np.ndarray = _array(0.0006, 0.0412)
+    rest_point_2: np.ndarray = array_field(0.0006, 0.0412)
 
     def __post_init__(self):
         self.validate()

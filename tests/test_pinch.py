@@ -16,8 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
-from drake_slide.app.commands.limit_surface import agreement, cor_grid, quadrature_convergence
 from drake_slide.limit_surface import limit_surface_wrench
+from drake_slide.limit_surface_study import agreement, cor_grid, quadrature_convergence
 from drake_slide.params import PinchGraspParams
 from drake_slide.pinch import (
     PinchGrasp,

@@ -11,13 +11,14 @@ import numpy as np
 import pytest
 
 from drake_slide.app import cli
+from drake_slide.app.figures.soft_catch import catch_figure
 from hardware_sim.soft_catch.kinematics import EndPointTarget
 from hardware_sim.soft_catch.scenario import (
     dump_soft_catch_scenario,
     load_soft_catch_scenario,
     soft_catch_scenario_names,
 )
-from hardware_sim.soft_catch.station import build_soft_catch_station, catch_figure, run_soft_catch
+from hardware_sim.soft_catch.station import build_soft_catch_station, run_soft_catch
 from hardware_sim.soft_catch.systems import Phase
 
 # "Soft": the relative speed of ball and palm at the first contact is below this fraction

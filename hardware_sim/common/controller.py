@@ -59,7 +59,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_slide.checks import as_float_array, check_positive
 from hardware_sim.common.models import PLANAR_HOLD, WAM_URL, make_parser
-from hardware_sim.pinch.scenario import ControllerConfig
+from hardware_sim.common.scenario import ControllerConfig
 
 __all__ = [
     "PLANAR_JOINT_INDICES",

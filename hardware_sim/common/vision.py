@@ -32,7 +32,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_slide.caf import ConstantAccelerationFilter
-from hardware_sim.pinch.scenario import FilterConfig, VisionConfig
+from hardware_sim.common.scenario import FilterConfig, VisionConfig
 
 __all__ = [
     "CafEstimator",

@@ -23,12 +23,12 @@ from pydrake.common.yaml import yaml_dump_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_slide.checks import as_float_array, check_in_range, check_positive
-from hardware_sim.pinch.scenario import (
+from hardware_sim.common.scenario import (
     ControllerConfig,
     FilterConfig,
     VisionConfig,
     VisualizationConfig,
-    _array,
+    array_field,
     load_named_scenario,
     named_scenarios_in,
 )
@@ -72,9 +72,9 @@ class ThrowConfig:
     # Duration of the uniform-acceleration swing that ends at the release [s].
     swing_duration: float = 0.12
     # Nominal ball centre at release, world frame [m].
-    release_position: np.ndarray = _array(1.06, 0.03, 1.38)
+    release_position: np.ndarray = array_field(1.06, 0.03, 1.38)
     # Nominal ball velocity at release, world frame [m/s].
-    release_velocity: np.ndarray = _array(-0.48, -0.08, 1.10)
+    release_velocity: np.ndarray = array_field(-0.48, -0.08, 1.10)
     # Standard deviation of the release position perturbation, per axis [m].
     position_perturbation_std: float = 0.005
     # Standard deviation of the release velocity perturbation, per axis [m/s].
@@ -110,21 +110,21 @@ class ArmConfig:
 
     # End-point (the ball-centre point one ball radius above the palm centre) while
     # waiting for the throw, world frame [m]. The palm is level, its flange axis along +x.
-    wait_position: np.ndarray = _array(0.85, 0.0, 1.30)
+    wait_position: np.ndarray = array_field(0.85, 0.0, 1.30)
     # Nominal posture, joints 1-7 [rad]: the inverse kinematics' seed and the null-space
     # target of the redundant joint (palm level: q2 + q4 + q6 = pi/2 + 30 deg with the
     # bracket's pitch, q7 = pi/2).
-    nominal_posture: np.ndarray = _array(0.0, 0.62, 0.0, 1.6, 0.0, -0.13, math.pi / 2)
+    nominal_posture: np.ndarray = array_field(0.0, 0.62, 0.0, 1.6, 0.0, -0.13, math.pi / 2)
     # Joint velocity limits, joints 1-7 [rad/s]: Table 4.1 for joints 1, 4, 6 (2, 5, 20);
     # joints 2, 3 (no thesis value) at J2's theoretical no-load speed 3.5 rad/s; joints
     # 5, 7 as joint 6.
-    velocity_limits: np.ndarray = _array(2.0, 3.5, 3.5, 5.0, 20.0, 20.0, 20.0)
+    velocity_limits: np.ndarray = array_field(2.0, 3.5, 3.5, 5.0, 20.0, 20.0, 20.0)
     # Joint acceleration limits, joints 1-7 [rad/s^2]: Table 4.1 for joints 4 and 6 (80,
     # 100); joints 1, 2, 3 at about 45 %, 90 % and 20 % of what their continuous torque
     # gives at the waiting posture, (tau_max - gravity) / M_ii = (69, 36, 168) (Table 4.1's
     # 12 for joint 1 was set for the stretched planar arm of ch. 4; joint 2 carries the
     # vertical catch); joints 5, 7 as joint 6.
-    acceleration_limits: np.ndarray = _array(30.0, 32.0, 30.0, 80.0, 100.0, 100.0, 100.0)
+    acceleration_limits: np.ndarray = array_field(30.0, 32.0, 30.0, 80.0, 100.0, 100.0, 100.0)
     # Margin kept from the mechanical position stops [rad].
     position_limit_margin: float = 0.05
 

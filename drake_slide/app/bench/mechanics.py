@@ -23,8 +23,8 @@ from pydrake.trajectories import PiecewisePolynomial
 from scipy.integrate import dblquad
 
 from drake_slide.app.bench import harness as bench
-from drake_slide.app.commands.limit_surface import cor_grid
 from drake_slide.limit_surface import limit_surface_wrench
+from drake_slide.limit_surface_study import cor_grid
 from drake_slide.params import PinchGraspParams
 from drake_slide.pinch import PinchGrasp, gamma_max, numeric_limit_surface, pressure_model
 from drake_slide.pinch_sim import HandMotion, simulate_pinch

@@ -27,11 +27,10 @@ so machine noise hits both.
 
 from __future__ import annotations
 
-import argparse
-import contextlib
-import io
 import json
 import math
+import subprocess
+import sys
 import tempfile
 import time
 
@@ -222,26 +221,24 @@ def bench_station_overhead(quick: bool) -> BenchResult:
 
 @register("regrasp.default_wall", "default `drake-slide regrasp` wall time (target <= 120 s)")
 def bench_regrasp_default_wall(quick: bool) -> BenchResult:
-    from drake_slide.app.commands import regrasp as commands_regrasp
     from hardware_sim.pinch.regrasp import StationPlanner
     from planning.pinch.iterate import AnalyticExecutor, iterate_regrasp
     from planning.pinch.problems import THESIS_GOAL, THESIS_INIT
 
     iterations = 1 if quick else 3
-    parser = argparse.ArgumentParser()
-    commands_regrasp.add_arguments(parser)
     outcome = {}
 
     def station_run():
+        # The command as a user runs it (a fresh interpreter: imports included).
         with tempfile.TemporaryDirectory() as out:
-            args = parser.parse_args(["--out", out, "--quiet", "--json",
-                                      "--iterations", str(iterations)])
-            text = io.StringIO()
-            with contextlib.redirect_stdout(text):
-                code = commands_regrasp.run(args)
-            if code != 0:
-                raise RuntimeError(f"drake-slide regrasp exited with {code}")
-            outcome["station"] = json.loads(text.getvalue())
+            done = subprocess.run(
+                [sys.executable, "-m", "drake_slide.app.cli", "regrasp", "--out", out,
+                 "--quiet", "--json", "--iterations", str(iterations)],
+                capture_output=True, text=True, check=False)
+            if done.returncode != 0:
+                raise RuntimeError(f"drake-slide regrasp exited with {done.returncode}: "
+                                   f"{done.stderr.strip().splitlines()[-1:]}")
+            outcome["station"] = json.loads(done.stdout)
 
     def analytic_run():
         report = iterate_regrasp(AnalyticExecutor(THESIS_INIT), THESIS_GOAL,

@@ -59,9 +59,10 @@ def run(args) -> int:
     matplotlib.use("Agg")
     from pydrake.geometry import Meshcat
 
+    from drake_slide.app.figures.soft_catch import catch_figure
     from drake_slide.app.figures.spring import save_figure
     from hardware_sim.soft_catch.scenario import dump_soft_catch_scenario
-    from hardware_sim.soft_catch.station import catch_figure, run_soft_catch
+    from hardware_sim.soft_catch.station import run_soft_catch
 
     scenario = _load(args)
     out = Path(args.out)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_slide.atomic import atomic_path
+from drake_slide.app.figures import new_figure, save_figure
 from drake_slide.units import mm_deg_rows, rot2, wrap_angle
 
 __all__ = [
@@ -34,7 +34,6 @@ __all__ = [
     "motion_figure",
     "planning_time_figure",
     "repeatability_figure",
-    "save_figure",
     "trajectory_figure",
     "write_plan_figures",
 ]
@@ -46,22 +45,6 @@ FINGER_LINE = 0.03
 _ITERATION_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown",
                      "tab:pink", "tab:olive", "tab:cyan")
 _SLIDE_COLOR = (0.55, 0.85, 0.55)
-
-
-def _new_figure(width: float, height: float, **kwargs):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), dpi=110, **kwargs)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def save_figure(fig, path) -> Path:
-    """Write ``fig`` as PNG to ``path`` atomically (temporary file, then rename)."""
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png")
-    return Path(path)
 
 
 def _sample(trajectory, t, derivative: int = 0) -> np.ndarray:
@@ -118,7 +101,7 @@ def _draw_motion(ax, plan, times, *, outlines: bool) -> None:
 def motion_figure(plan, *, snapshot_dt: float = SNAPSHOT_DT):
     """Fig. 4.10: whole motion, sliding-phase detail, and the grasp in the body frame."""
     plan.require_success()
-    fig = _new_figure(14.0, 5.0)
+    fig = new_figure(14.0, 5.0)
     axes = [fig.add_subplot(1, 3, i + 1) for i in range(3)]
     t = _times(plan)
     t1, t12 = plan.sliding_interval
@@ -212,7 +195,7 @@ def trajectory_figure(plan):
     q_f, v_f, a_f = (_sample(plan.q_hand, t, k) for k in range(3))
     q_o = _sample(plan.q_object, t)
     v_p, a_p = contact_point_motion(plan, t)
-    fig = _new_figure(13.0, 8.0)
+    fig = new_figure(13.0, 8.0)
     names = ("x", "y", "theta")
     columns = (
         (q_f, q_o, "$q_f$", "$q_o$", ("m", "m", "rad")),
@@ -252,7 +235,7 @@ def joint_figure(plan, *, limit_scale: float | None = None):
         ("velocity", "rad/s", lim.velocity_min, lim.velocity_max),
         ("acceleration", "rad/s$^2$", lim.acceleration_min, lim.acceleration_max),
     )
-    fig = _new_figure(12.0, 8.0)
+    fig = new_figure(12.0, 8.0)
     for row, (kind, unit, low, high) in enumerate(kinds):
         values = _sample(plan.joint_q, t, row)
         for col, joint in enumerate((1, 4, 6)):
@@ -296,7 +279,7 @@ def iteration_figure(report):
     "Actual" is the executor's ground truth when it has one, else its measurement.
     Triangles mark where each iteration starts, circles where it ends.
     """
-    fig = _new_figure(12.0, 5.5)
+    fig = new_figure(12.0, 5.5)
     views = ((25, -60), (10, 20))
     axes = [fig.add_subplot(1, 2, i + 1, projection="3d") for i in range(2)]
     goal = mm_deg_rows(report.r_goal)[0]
@@ -368,7 +351,7 @@ def repeatability_figure(reports):
             delta[2] = wrap_angle(delta[2])
             change[rec.index].append(mm_deg_rows(delta)[0])
             error[rec.index + 1].append(mm_deg_rows(after)[0])
-    fig = _new_figure(12.0, 7.0)
+    fig = new_figure(12.0, 7.0)
     axis_names = ("x [mm]", "y [mm]", "theta [deg]")
     for col in range(3):
         ax = fig.add_subplot(2, 3, col + 1)
@@ -393,7 +376,7 @@ def planning_time_figure(reports):
     for report in reports:
         for rec in report.records:
             times[rec.index].append(rec.planning_time)
-    fig = _new_figure(6.0, 4.5)
+    fig = new_figure(6.0, 4.5)
     ax = fig.add_subplot(1, 1, 1)
     _boxes(ax, times, [f"iteration {k}" for k in range(iterations)])
     ax.set_ylabel("planning time [s]")

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from drake_slide.app.figures.pinch import _new_figure, save_figure
+from drake_slide.app.figures import new_figure, save_figure
 
 __all__ = [
     "finger_tracking_figure",
@@ -59,7 +59,7 @@ def relative_pose_figure(record, *, title: str = ""):
     measured = np.array(e.r_f_B_measured, float).reshape(-1, 3)
     t_true = np.zeros(0) if e.trace is None else np.asarray(e.trace.t, float)
     true = np.zeros((0, 3)) if e.trace is None else np.asarray(e.trace.r_f_B, float)
-    fig = _new_figure(6.4, 6.6)
+    fig = new_figure(6.4, 6.6)
     axes = fig.subplots(3, 1, sharex=True)
     for i, ax in enumerate(axes):
         _shade(ax, plan)
@@ -94,7 +94,7 @@ def finger_tracking_figure(record, *, title: str = ""):
     window = (t >= 0.0) & (t <= plan.total_time)
     planned_at = _sample(plan.q_hand, t[window])
     error = actual[window] - planned_at
-    fig = _new_figure(10.0, 6.6)
+    fig = new_figure(10.0, 6.6)
     axes = fig.subplots(3, 2, sharex=True)
     for i in range(3):
         ax, ax_e = axes[i]
@@ -125,7 +125,7 @@ def finger_tracking_figure(record, *, title: str = ""):
 def iterations_figure(records, *, title: str = ""):
     """Fig. 4.15: planned (dashed) and actual (solid: ground truth; faint: vision + CAF)
     r_f^B per iteration in (x, y, theta); triangles start, circles end; two viewpoints."""
-    fig = _new_figure(11.0, 5.2)
+    fig = new_figure(11.0, 5.2)
     views = ((22, -60), (8, 30))
     axes = [fig.add_subplot(1, 2, k + 1, projection="3d") for k in range(2)]
     colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
@@ -192,7 +192,7 @@ def trial_errors_figure(errors, *, title: str = ""):
     errors = np.asarray(errors, float)
     n_groups = errors.shape[1]
     labels = ["start"] + [f"after {k}" for k in range(n_groups - 1)]
-    fig = _new_figure(10.0, 3.8)
+    fig = new_figure(10.0, 3.8)
     axes = fig.subplots(1, 3)
     for i, ax in enumerate(axes):
         groups = [errors[:, g, i][np.isfinite(errors[:, g, i])] for g in range(n_groups)]
@@ -210,7 +210,7 @@ def planning_time_figure(times, *, title: str = ""):
     [s] with NaN for iterations that did not run."""
     times = np.asarray(times, float)
     labels = [f"iteration {k}" for k in range(times.shape[1])]
-    fig = _new_figure(5.2, 3.8)
+    fig = new_figure(5.2, 3.8)
     ax = fig.add_subplot(1, 1, 1)
     groups = [times[:, k][np.isfinite(times[:, k])] for k in range(times.shape[1])]
     _boxes(ax, groups, labels, _ITER_COLORS[1:])

@@ -7,7 +7,7 @@ state, no display) and written atomically (temporary file + rename).
 
 import numpy as np
 
-from drake_slide.app.figures.pinch import _new_figure, save_figure
+from drake_slide.app.figures import new_figure, save_figure
 
 __all__ = [
     "fcmap_figure",
@@ -20,7 +20,7 @@ __all__ = [
 
 def fcmap_figure(fcmap, *, curve=None, plan=None, start=None, goal=None):
     """Fig. 5.10: feasible region (green), most robust curve xi* (red), planned path."""
-    fig = _new_figure(6.0, 5.4)
+    fig = new_figure(6.0, 5.4)
     ax = fig.add_subplot(1, 1, 1)
     grid = fcmap.grid
     step = grid[1] - grid[0]
@@ -104,7 +104,7 @@ def snapshot_figure(plan, simulation, *, times=None):
                             obj.contact_point(2, config.goal[1])])
     columns = 3
     rows = (len(times) + columns - 1) // columns
-    fig = _new_figure(10.0, 4.4 * rows)
+    fig = new_figure(10.0, 4.4 * rows)
     for k, t in enumerate(times):
         idx = int(np.argmin(np.abs(sim.times - t)))
         ax = fig.add_subplot(rows, columns, k + 1)
@@ -122,7 +122,7 @@ def snapshot_figure(plan, simulation, *, times=None):
 def trajectory_figure(plan, simulation):
     """Contact heights planned (dashed) vs simulated (solid), hand path, robustness."""
     sim = simulation.contacts
-    fig = _new_figure(7.5, 6.0)
+    fig = new_figure(7.5, 6.0)
     ax = fig.add_subplot(3, 1, 1)
     for i, color in ((0, "C0"), (1, "C1")):
         ax.plot(sim.times, plan.planned_heights[:, i], "--", color=color,
@@ -147,7 +147,7 @@ def trajectory_figure(plan, simulation):
 
 def identification_figure(trajectory, result):
     """Fig. 5.9: measured (dashed) and fitted (solid) fingertip positions in B."""
-    fig = _new_figure(7.5, 5.0)
+    fig = new_figure(7.5, 5.0)
     t = trajectory.t
     ax = fig.add_subplot(2, 1, 1)
     for i, color in ((0, "C0"), (1, "C1")):
