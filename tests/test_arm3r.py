@@ -4,33 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from reference import wam_dh_frames
 
 from drake_slide.dual import seed
 from planning.pinch.arm3r import WAM_PLANAR_OFFSETS, Arm3R
-
-# DH table of the WAM manual (spec/hardware-facts.md), Spong convention: (a, alpha, d).
-_DH = [
-    (0.0, -math.pi / 2, 0.0),
-    (0.0, math.pi / 2, 0.0),
-    (0.045, -math.pi / 2, 0.55),
-    (-0.045, math.pi / 2, 0.0),
-    (0.0, -math.pi / 2, 0.30),
-    (0.0, math.pi / 2, 0.0),
-    (0.0, 0.0, 0.06),
-]
-
-
-def _dh_frames(q):
-    frames = [np.eye(4)]
-    x = np.eye(4)
-    for qi, (a, alpha, d) in zip(q, _DH):
-        ct, st, ca, sa = np.cos(qi), np.sin(qi), np.cos(alpha), np.sin(alpha)
-        x = x @ np.array(
-            [[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
-             [0, sa, ca, d], [0, 0, 0, 1]]
-        )
-        frames.append(x)
-    return frames
 
 
 @pytest.fixture
@@ -43,7 +20,7 @@ def exact_arm():
 def test_planar_model_matches_wam_dh_kinematics(exact_arm, seed_value):
     rng = np.random.default_rng(seed_value)
     q146 = rng.uniform([-1.5, 0.3, -1.2], [1.5, 2.5, 1.2])
-    frames = _dh_frames(exact_arm.wam_configuration(q146))
+    frames = wam_dh_frames(exact_arm.wam_configuration(q146))
     wrist_dh = frames[5][:2, 3]  # origin of DH frame 5 lies on the joint-6 axis
     flange_axis = frames[6][:3, 2]
     np.testing.assert_allclose(frames[5][2, 3], 0.0, atol=1e-12, err_msg="motion leaves plane")

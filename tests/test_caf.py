@@ -345,7 +345,7 @@ def test_fast_paths_equal_add_and_predict(seed):
         np.testing.assert_array_equal(clone.samples()[1], fast.samples()[1])
         clone.add_values(float(t) + 1.0, [0.0] * 6)  # the copy shares no buffer
         assert len(clone) != len(fast) or clone.newest_time != fast.newest_time
-    for a, b in zip(slow.samples(), fast.samples()):
+    for a, b in zip(slow.samples(), fast.samples(), strict=True):
         np.testing.assert_array_equal(a, b)
 
 

@@ -18,6 +18,9 @@ from hardware_sim.pinch.station import build_station
 from planning.pinch.executor import ExecutionResult, RegraspExecutor
 from planning.pinch.plan import check_joint_limits
 
+# Every test here simulates the MultibodyPlant station (see conftest.py).
+pytestmark = pytest.mark.slow
+
 
 def _plan(scenario, delta, duration, **kwargs):
     start = np.asarray(kwargs.pop("start", scenario.initial.hand.pose), float)
@@ -25,8 +28,10 @@ def _plan(scenario, delta, duration, **kwargs):
     return plan_from_hand_motion(motion, r_f_B=scenario.initial.grasp.r_f_B, arm=exact_arm3r())
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def executor():
+    """A fresh station per test: tests that move the world must not change another's
+    starting state (a module-scoped executor made the outcomes order-dependent)."""
     return StationExecutor(scenario=load_scenario())
 
 

@@ -61,7 +61,7 @@ def test_lp_agrees_with_brute_force_at_sample_points(config, fcmap):
     picks = np.vstack([pushing[rng.choice(len(pushing), 60, replace=False)], edge[:40]])
     statics = regrasp_statics(grid[picks[:, 0]], grid[picks[:, 1]], config=config)
     feasible_count = 0
-    for (i, j), w in zip(picks, statics.required_wrench):
+    for (i, j), w in zip(picks, statics.required_wrench, strict=True):
         brute, _ = in_wrench_cone_by_enumeration(fcmap.basis, w, tol=1e-9)
         assert fcmap.feasible[i, j] == brute, f"grid point {grid[i], grid[j]}"
         feasible_count += brute
@@ -111,7 +111,7 @@ def test_start_and_goal_are_feasible_and_the_map_is_a_band(config, fcmap):
 def test_most_robust_curve_improves_on_the_grid(config, fcmap):
     curve = most_robust_curve(config, fcmap)
     grid = fcmap.grid
-    for y1, d in zip(curve.y1, curve.distance):
+    for y1, d in zip(curve.y1, curve.distance, strict=True):
         i = int(np.argmin(np.abs(grid - y1)))
         best_on_grid = np.max(np.where(fcmap.feasible[i], fcmap.distance[i], -np.inf))
         assert d >= best_on_grid - 1e-12

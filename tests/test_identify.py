@@ -57,7 +57,7 @@ def test_csv_round_trip(tmp_path, small_experiment):
 @pytest.mark.parametrize("missing", ["t", "finger2_y", "hand_x"])
 def test_missing_column_is_named(tmp_path, missing):
     header = [c for c in COLUMNS if c != missing]
-    rows = [[v for c, v in zip(COLUMNS, r) if c != missing] for r in _rows()]
+    rows = [[v for c, v in zip(COLUMNS, r, strict=True) if c != missing] for r in _rows()]
     with pytest.raises(ValueError, match=f"lacks columns \\['{missing}'\\]"):
         read_trajectory_csv(_write(tmp_path, header, rows))
 

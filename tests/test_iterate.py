@@ -1,6 +1,7 @@
 """Iterative planning and execution on the analytic executor (Secs. 4.7.2-4.7.3)."""
 
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -52,7 +53,7 @@ def test_every_iteration_plans_and_executes(report):
         assert rec.planning_time > 0
         assert np.all(rec.phase_times > 0)
     # Each iteration starts where the previous one ended.
-    for prev, nxt in zip(report.records, report.records[1:]):
+    for prev, nxt in pairwise(report.records):
         np.testing.assert_array_equal(nxt.r_start_true, prev.r_end_true,
                                       err_msg=f"iteration {nxt.index} start")
 
@@ -60,9 +61,9 @@ def test_every_iteration_plans_and_executes(report):
 def test_error_to_the_goal_falls_over_the_iterations(report):
     errors = [_norms(report.records[0].error_before(THESIS_GOAL))]
     errors += [_norms(rec.error_after(THESIS_GOAL)) for rec in report.records]
-    positions, angles = zip(*errors)
-    assert all(b < a for a, b in zip(positions, positions[1:])), positions
-    assert all(b < a for a, b in zip(angles, angles[1:])), angles
+    positions, angles = zip(*errors, strict=True)
+    assert all(b < a for a, b in pairwise(positions)), positions
+    assert all(b < a for a, b in pairwise(angles)), angles
     assert positions[-1] < POSITION_RATIO_MAX * positions[0], positions
     assert angles[-1] < ANGLE_RATIO_MAX * angles[0], angles
     final = _norms(report.final_error)
@@ -134,7 +135,7 @@ def test_executor_is_seeded():
 def test_trial_initial_grasps_are_seeded_and_near_the_thesis_start():
     first = trial_initial_grasps(5, seed=3)
     again = trial_initial_grasps(5, seed=3)
-    for r, s in zip(first, again):
+    for r, s in zip(first, again, strict=True):
         np.testing.assert_array_equal(r, s)
         err = pose_error(r, THESIS_INIT)
         assert np.all(np.abs(err[:2]) <= 0.003) and abs(math.degrees(err[2])) <= 3.0

@@ -7,6 +7,7 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ForceElementIndex, PrismaticSpring
+from reference import wam_dh_frames
 
 from drake_slide.params import PinchGraspParams
 from drake_slide.resources import models_dir
@@ -24,24 +25,8 @@ from hardware_sim.common.models import (
 )
 from planning.pinch.arm3r import Arm3R
 
-# Spong DH table (a, alpha, d) of the WAM manual, written out independently of the models.
-_DH = [
-    (0.0, -math.pi / 2, 0.0), (0.0, math.pi / 2, 0.0), (0.045, -math.pi / 2, 0.55),
-    (-0.045, math.pi / 2, 0.0), (0.0, -math.pi / 2, 0.30), (0.0, math.pi / 2, 0.0),
-    (0.0, 0.0, 0.06),
-]
 PLANE_HEIGHT = 0.9
 
-
-def _dh_frames(q):
-    x = np.eye(4)
-    frames = [x]
-    for qi, (a, alpha, d) in zip(q, _DH):
-        ct, st, ca, sa = np.cos(qi), np.sin(qi), np.cos(alpha), np.sin(alpha)
-        x = x @ np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
-                          [0, sa, ca, d], [0, 0, 0, 1]])
-        frames.append(x)
-    return frames
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +86,7 @@ def test_planar_wam_matches_the_3r_model_with_exact_dh_lengths(station_plant, se
                                err_msg="pad normal is not vertical")
     assert X_WF.translation()[2] == pytest.approx(PLANE_HEIGHT, abs=1e-12), "plane height"
     # Independent check of the link frames against the DH table.
-    frames = _dh_frames(planar_wam_positions(q146))
+    frames = wam_dh_frames(planar_wam_positions(q146))
     for i in range(1, 8):
         X = plant.GetBodyByName(f"wam_link{i}", models.wam).EvalPoseInWorld(context)
         expected = RigidTransform([0, 0, PLANE_HEIGHT]).GetAsMatrix4() @ frames[i]
@@ -136,7 +121,7 @@ def test_wam_limits_masses_and_coms_follow_the_sources(station_plant):
         np.testing.assert_allclose(com, model_sources.LINK_COMS[i - 1], atol=1e-12,
                                    err_msg=f"link {i} COM (libbarrett, DH frame)")
     # The planar configuration is inside the limits.
-    for joint, value in zip((2, 3, 5), PLANAR_HOLD):
+    for joint, value in zip((2, 3, 5), PLANAR_HOLD, strict=True):
         lo, hi = manual_limits[joint - 1]
         assert lo < value < hi, f"planar q{joint} = {value} outside the manual's limits"
     # The link-1 cylinder reproduces libbarrett's published link-1 diagonal Ixx, Iyy

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -406,7 +407,7 @@ def test_simulation_invariants(durations, accel_seed, a_o_true, v_f0):
                            a_o_true=a_o_true, v_f0=v_f0)
     assert sim.final_d_dot == 0.0 and sim.events[-1].mode == "stick", "settles to sticking"
     tol = 1e-12 * (1 + sim.end_time) ** 2 * 5
-    for before, after in zip(sim.segments, sim.segments[1:]):
+    for before, after in pairwise(sim.segments):
         np.testing.assert_allclose(after.t0, before.t1, rtol=0, atol=0, err_msg="contiguous")
         end = np.array(before.state_at(before.t1))
         start = np.array([after.q_f0, after.v_f0, after.d0, after.d_dot0])

@@ -50,7 +50,7 @@ def _constant_acceleration_hand(durations, accelerations, axis_values=(1.0, 0.0,
     (exact: a quadratic per segment is its own Hermite interpolant), breaks at the knots."""
     knots = np.concatenate([[0.0], np.cumsum(durations)])
     positions, velocities = [0.0], [0.0]
-    for dt, acc in zip(durations, accelerations):
+    for dt, acc in zip(durations, accelerations, strict=True):
         positions.append(positions[-1] + velocities[-1] * dt + 0.5 * acc * dt**2)
         velocities.append(velocities[-1] + acc * dt)
     axis = np.asarray(axis_values, dtype=float)[:, None]

@@ -113,7 +113,7 @@ def test_relative_to_world_batched():
     out = relative_to_world(r_b, r_b * 0.5, r_b * 2.0, t, 1.0 + t, -t)
     for k, x in enumerate(t):
         single = relative_to_world(r_b[k], r_b[k] * 0.5, r_b[k] * 2.0, x, 1.0 + x, -x)
-        for a, b in zip(out, single):
+        for a, b in zip(out, single, strict=True):
             np.testing.assert_allclose(a[k], b, rtol=1e-15, atol=1e-18)
 
 

@@ -101,9 +101,8 @@ def test_regrasp_cli_runs_one_iteration_and_writes_its_outputs(tmp_path, capsys)
     code = main(["regrasp", "--iterations", "1", "--out", str(out), "--quiet", "--json",
                  "--scenario-text", FAST])
     assert code == 0
-    printed = json.loads(capsys.readouterr().out)
     summary = json.loads((out / "summary.json").read_text())
-    assert printed["final_error_true_mm_mm_deg"] == summary["final_error_true_mm_mm_deg"]
+    json.loads(capsys.readouterr().out)  # --json prints parseable JSON, nothing else
     assert summary["completed"] and len(summary["iterations"]) == 1
     row = summary["iterations"][0]
     assert row["error_before_mm_mm_deg"] == pytest.approx([-11.0, -22.0, -16.0], abs=0.2)

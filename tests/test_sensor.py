@@ -74,6 +74,7 @@ def held_station():
     return station, simulator, frames
 
 
+@pytest.mark.slow
 def test_frames_are_captured_at_the_camera_rate_with_the_model_delays(held_station):
     station, simulator, frames = held_station
     rate = station.scenario.vision.rate
@@ -90,6 +91,7 @@ def test_frames_are_captured_at_the_camera_rate_with_the_model_delays(held_stati
 
 
 @pytest.mark.parametrize("sampled", [True, False])
+@pytest.mark.slow
 def test_frame_poses_are_the_true_poses_at_capture_plus_noise(sampled):
     # Both plant output modes: they order the plant's step and the state holds differently.
     scenario = load_scenario(
@@ -121,6 +123,7 @@ def test_frame_poses_are_the_true_poses_at_capture_plus_noise(sampled):
                                    err_msg=f"frame {k} is not the state at capture + noise")
 
 
+@pytest.mark.slow
 def test_estimator_consumes_arrivals_in_order_and_keeps_the_newest_raw_sample(held_station):
     station, simulator, frames = held_station
     log = station.loggers["object.estimate"].FindLog(simulator.get_context())
@@ -148,6 +151,7 @@ def moving_run():
     return executor, result
 
 
+@pytest.mark.slow
 def test_caf_estimate_is_closer_to_the_truth_than_the_newest_raw_sample(moving_run):
     executor, result = moving_run
     station = executor.station
@@ -172,6 +176,7 @@ def test_caf_estimate_is_closer_to_the_truth_than_the_newest_raw_sample(moving_r
     assert rms_caf < rms_raw, f"CAF RMS {rms_caf * 1e3:.3f} mm vs raw {rms_raw * 1e3:.3f} mm"
 
 
+@pytest.mark.slow
 def test_no_vision_for_max_age_is_flagged_stale_and_extrapolated():
     scenario = load_scenario(scenario_text="{vision: {occlusions: [{start: 0.1, end: 0.25}]}}")
     executor = StationExecutor(scenario=scenario)
@@ -188,6 +193,7 @@ def test_no_vision_for_max_age_is_flagged_stale_and_extrapolated():
     np.testing.assert_allclose(r[:2], scenario.initial.grasp.r_f_B[:2], atol=3e-3)
 
 
+@pytest.mark.slow
 def test_estimator_state_survives_a_context_copy_and_restart():
     """Restarting from a cloned context reproduces the estimates bit for bit (the
     estimator writes its abstract state only when it changes; copies share it)."""
@@ -203,13 +209,14 @@ def test_estimator_state_survives_a_context_copy_and_restart():
     ports = [station.estimator.GetOutputPort(f"{name}.estimate") for name in ("object", "hand")]
     simulator.AdvanceTo(0.2)
     first = [port.Eval(estimator_context).copy() for port in ports]
-    for f, (times, poses) in zip(saved_bank.filters, saved_samples):  # the copy untouched
+    # The copy is untouched.
+    for f, (times, poses) in zip(saved_bank.filters, saved_samples, strict=True):
         np.testing.assert_array_equal(f.samples()[0], times)
         np.testing.assert_array_equal(f.samples()[1], poses)
     context.SetTimeStateAndParametersFrom(saved)
     simulator.Initialize()
     simulator.AdvanceTo(0.2)
     second = [port.Eval(estimator_context).copy() for port in ports]
-    for a, b in zip(first, second):
+    for a, b in zip(first, second, strict=True):
         assert a[ESTIMATE_LAYOUT["samples"]] >= 3
         np.testing.assert_array_equal(a, b)

@@ -21,6 +21,9 @@ from hardware_sim.soft_catch.scenario import (
 from hardware_sim.soft_catch.station import build_soft_catch_station, run_soft_catch
 from hardware_sim.soft_catch.systems import Phase
 
+# Every test here simulates the MultibodyPlant station (see conftest.py).
+pytestmark = pytest.mark.slow
+
 # "Soft": the relative speed of ball and palm at the first contact is below this fraction
 # of the ball's speed (measured 1.7 % for the default seed, 2-10 % over seeds 0-7; a ball
 # dropped on a still palm hits at 100 % and bounces ~6 cm).

@@ -71,6 +71,7 @@ def _board_and_ball(tilt_deg: float, drop: float):
     return run, surface, normal
 
 
+@pytest.mark.slow
 def test_ball_rests_on_the_level_board_without_chattering():
     run, _, _ = _board_and_ball(0.0, 0.0)
     rows = run(0.5)
@@ -81,6 +82,7 @@ def test_ball_rests_on_the_level_board_without_chattering():
     assert gaps.std() < 1e-6, "the resting ball chatters"
 
 
+@pytest.mark.slow
 def test_ball_rolls_down_the_tilted_board_in_contact():
     tilt = 8.0
     run, surface, normal = _board_and_ball(tilt, 0.0)
@@ -98,6 +100,7 @@ def test_ball_rolls_down_the_tilted_board_in_contact():
     assert abs(a) == pytest.approx(expected, rel=0.1)
 
 
+@pytest.mark.slow
 def test_ball_bounces_like_a_damped_pressure_ball():
     drop = 0.46  # impact at 3 m/s
     run, _, _ = _board_and_ball(0.0, drop)

@@ -16,6 +16,9 @@ from hardware_sim.pinch.measurements import coulomb_slip
 from hardware_sim.pinch.scenario import load_scenario, scenario_names
 from hardware_sim.pinch.station import build_station, run
 
+# Every test here simulates the MultibodyPlant station (see conftest.py).
+pytestmark = pytest.mark.slow
+
 
 @pytest.mark.parametrize("name", scenario_names())
 def test_every_named_scenario_builds_and_runs_a_short_horizon(name):

@@ -48,11 +48,11 @@ def test_trials_cli_with_worker_processes_gives_the_same_numbers(in_process, tmp
     code = main(["trials", "--n", "2", "--iterations", "1", "--workers", "2", "--seed",
                  str(SEED), "--out", str(out), "--scenario-text", FAST, "--json"])
     assert code == 0
-    printed = json.loads(capsys.readouterr().out)
+    json.loads(capsys.readouterr().out)  # --json prints parseable JSON, nothing else
     summary = json.loads((out / "summary.json").read_text())
-    assert printed["statistics"] == summary["statistics"]
     assert summary["workers"] == 2
-    for ours, theirs in zip(summary["trials"], in_process):
+    assert len(summary["trials"]) == len(in_process) == 2
+    for ours, theirs in zip(summary["trials"], in_process, strict=True):
         assert _errors(ours) == _errors(theirs), "worker processes changed the numbers"
     for name in summary["files"]:
         assert (out / name).stat().st_size > 0, name

@@ -50,8 +50,6 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
-    CollisionFilterDeclaration,
-    GeometrySet,
     Meshcat,
     MeshcatVisualizer,
     MeshcatVisualizerParams,
@@ -86,6 +84,7 @@ from hardware_sim.common.models import (
     planar_wam_positions,
 )
 from hardware_sim.common.runtime import tune_allocator
+from hardware_sim.common.simulator import create_simulator, exclude_collisions_within
 from hardware_sim.common.vision import CafEstimator, MotionCaptureSensor, TrackedBody, pose6
 from hardware_sim.pinch.scenario import Scenario
 
@@ -206,17 +205,6 @@ def _apply_contact_config(plant: MultibodyPlant, scene_graph: SceneGraph,
             scene_graph.AssignRole(plant.get_source_id(), geometry, props, RoleAssign.kReplace)
 
 
-def _filter_robot_collisions(plant: MultibodyPlant, scene_graph: SceneGraph,
-                             models: StationModels) -> None:
-    """Exclude collisions among the arm and gripper bodies (only the object collides)."""
-    geometries = GeometrySet()
-    for instance in (models.wam, models.gripper):
-        for index in plant.GetBodyIndices(instance):
-            geometries.Add(plant.GetCollisionGeometriesForBody(plant.get_body(index)))
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(geometries))
-
-
 class GroundTruth(LeafSystem):
     """Simulation-only ("cheat") true poses of the object and the hand, and true r_f^B."""
 
@@ -294,11 +282,7 @@ class Station:
 
     def create_simulator(self) -> Simulator:
         """A simulator on a fresh default context (the scenario's initial state)."""
-        simulator = Simulator(self.diagram)
-        simulator.set_target_realtime_rate(0.0)
-        self.controller.prime(simulator.get_mutable_context())
-        simulator.Initialize()
-        return simulator
+        return create_simulator(self.diagram, self.controller)
 
 
 def _add_plant(builder: DiagramBuilder, scenario: Scenario):
@@ -307,7 +291,7 @@ def _add_plant(builder: DiagramBuilder, scenario: Scenario):
     models = add_station_models(plant, plane_height=scenario.plane_height)
     _apply_contact_config(plant, scene_graph, models, scenario)
     plant.Finalize()
-    _filter_robot_collisions(plant, scene_graph, models)
+    exclude_collisions_within(plant, scene_graph, (models.wam, models.gripper))
     check_grasp_placement(scenario.initial.grasp.r_f_B)
     q0 = initial_wam_positions(scenario)
     plant.SetDefaultPositions(models.wam, q0)

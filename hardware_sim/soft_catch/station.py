@@ -36,8 +36,6 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import (
-    CollisionFilterDeclaration,
-    GeometrySet,
     Meshcat,
     MeshcatVisualizer,
     SceneGraph,
@@ -55,6 +53,7 @@ from drake_slide.checks import check_positive
 from hardware_sim.common.controller import WamController, add_wam_controller, make_control_plant
 from hardware_sim.common.models import WAM_URL, make_parser
 from hardware_sim.common.runtime import tune_allocator
+from hardware_sim.common.simulator import create_simulator, exclude_collisions_within
 from hardware_sim.common.vision import CafEstimator, MotionCaptureSensor, TrackedBody
 from hardware_sim.pinch.station import add_meshcat, add_motion_capture, write_replay
 from hardware_sim.soft_catch.kinematics import (
@@ -125,21 +124,7 @@ class SoftCatchStation:
 
     def create_simulator(self) -> Simulator:
         """A simulator on a fresh default context (the waiting pose, the ball in hand)."""
-        simulator = Simulator(self.diagram)
-        simulator.set_target_realtime_rate(0.0)
-        self.controller.prime(simulator.get_mutable_context())
-        simulator.Initialize()
-        return simulator
-
-
-def _filter_robot_collisions(plant, scene_graph, instances) -> None:
-    """Exclude collisions among the arm and palm bodies (only the ball collides)."""
-    geometries = GeometrySet()
-    for instance in instances:
-        for index in plant.GetBodyIndices(instance):
-            geometries.Add(plant.GetCollisionGeometriesForBody(plant.get_body(index)))
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(geometries))
+        return create_simulator(self.diagram, self.controller)
 
 
 def _waiting_configuration(plant: MultibodyPlant, models: SoftCatchModels,
@@ -208,7 +193,7 @@ def build_soft_catch_station(*, scenario: SoftCatchScenario, meshcat: Meshcat | 
     plant.WeldFrames(plant.GetFrameByName("tool_mount", wam),
                      plant.GetFrameByName("palm_mount", palm), RigidTransform())
     plant.Finalize()
-    _filter_robot_collisions(plant, scene_graph, (wam, palm))
+    exclude_collisions_within(plant, scene_graph, (wam, palm))
 
     # 2. Waiting configuration.
     R_level = level_rotation(0.0)
