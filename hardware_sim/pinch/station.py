@@ -49,8 +49,6 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
-    CollisionFilterDeclaration,
-    GeometrySet,
     Meshcat,
     MeshcatVisualizer,
     ProximityProperties,
@@ -72,6 +70,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_slide.params import ArmLimits, PinchGraspParams
 from drake_slide.pinch import gamma_max
 from drake_slide.planar_dynamics import relative_pose_body
+from drake_slide.units import rot2, wrap_angle
 from hardware_sim.common import model_sources
 from hardware_sim.common.controller import WamController, add_wam_controller, make_control_plant
 from hardware_sim.common.meshcat import add_meshcat, frame_trajectories, write_replay
@@ -82,6 +81,7 @@ from hardware_sim.common.models import (
     planar_wam_positions,
 )
 from hardware_sim.common.runtime import tune_allocator
+from hardware_sim.common.simulator import create_simulator, exclude_collisions_within
 from hardware_sim.common.vision import CafEstimator, MotionCaptureSensor, TrackedBody, pose6
 from hardware_sim.pinch.scenario import Scenario
 
@@ -108,11 +108,6 @@ def planar_pose(X: RigidTransform) -> np.ndarray:
     """[x, y, yaw] of a pose in the world plane [m, m, rad]."""
     p = X.translation()
     return np.array([p[0], p[1], RollPitchYaw(X.rotation()).yaw_angle()])
-
-
-def _rotation2(theta: float) -> np.ndarray:
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s], [s, c]])
 
 
 def check_grasp_placement(r_f_B, *, params: PinchGraspParams | None = None,
@@ -180,7 +175,7 @@ def object_pose_in_grasp(X_WF: RigidTransform, r_f_B) -> RigidTransform:
     r = np.asarray(r_f_B, dtype=float)
     q_f = planar_pose(X_WF)
     theta_o = q_f[2] - r[2]
-    p_o = q_f[:2] - _rotation2(theta_o) @ r[:2]
+    p_o = q_f[:2] - rot2(theta_o) @ r[:2]
     z = X_WF.translation()[2] + model_sources.PLATE_THICKNESS / 2
     return RigidTransform(RollPitchYaw(0.0, 0.0, theta_o), [p_o[0], p_o[1], z])
 
@@ -207,17 +202,6 @@ def _apply_contact_config(plant: MultibodyPlant, scene_graph: SceneGraph,
                 props.UpdateProperty("material", "hunt_crossley_dissipation",
                                      contact.pad_hunt_crossley_dissipation)
             scene_graph.AssignRole(plant.get_source_id(), geometry, props, RoleAssign.kReplace)
-
-
-def _filter_robot_collisions(plant: MultibodyPlant, scene_graph: SceneGraph,
-                             models: StationModels) -> None:
-    """Exclude collisions among the arm and gripper bodies (only the object collides)."""
-    geometries = GeometrySet()
-    for instance in (models.wam, models.gripper):
-        for index in plant.GetBodyIndices(instance):
-            geometries.Add(plant.GetCollisionGeometriesForBody(plant.get_body(index)))
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(geometries))
 
 
 class GroundTruth(LeafSystem):
@@ -247,7 +231,7 @@ class GroundTruth(LeafSystem):
     def _r_f_B(self, context, output):
         X_WB, X_WF = self._poses(context)
         r = relative_pose_body(planar_pose(X_WB), planar_pose(X_WF))
-        r[2] = math.remainder(r[2], 2 * math.pi)
+        r[2] = wrap_angle(r[2])
         output.SetFromVector(r)
 
 
@@ -314,11 +298,7 @@ class Station:
 
     def create_simulator(self) -> Simulator:
         """A simulator on a fresh default context (the scenario's initial state)."""
-        simulator = Simulator(self.diagram)
-        simulator.set_target_realtime_rate(0.0)
-        self.controller.prime(simulator.get_mutable_context())
-        simulator.Initialize()
-        return simulator
+        return create_simulator(self.diagram, self.controller)
 
 
 def _add_plant(builder: DiagramBuilder, scenario: Scenario):
@@ -327,7 +307,7 @@ def _add_plant(builder: DiagramBuilder, scenario: Scenario):
     models = add_station_models(plant, plane_height=scenario.plane_height)
     _apply_contact_config(plant, scene_graph, models, scenario)
     plant.Finalize()
-    _filter_robot_collisions(plant, scene_graph, models)
+    exclude_collisions_within(plant, scene_graph, (models.wam, models.gripper))
     check_grasp_placement(scenario.initial.grasp.r_f_B)
     q0 = initial_wam_positions(scenario)
     plant.SetDefaultPositions(models.wam, q0)

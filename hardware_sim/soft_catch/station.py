@@ -23,7 +23,8 @@
 (:class:`SoftCatchResult`): success (ball resting on the board near its centre), the
 relative speed ball vs palm at the first contact against the ball's speed, the largest
 bounce, the position and velocity matching error at the contact, the planner's
-decisions and the wall time. :func:`catch_figure` draws the Fig. 3.6 analogue.
+decisions and the wall time. The Fig. 3.6 analogue is drawn by
+:func:`drake_slide.app.figures.soft_catch.catch_figure`.
 """
 
 from __future__ import annotations
@@ -35,8 +36,6 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import (
-    CollisionFilterDeclaration,
-    GeometrySet,
     Meshcat,
     MeshcatVisualizer,
     SceneGraph,
@@ -55,6 +54,7 @@ from hardware_sim.common.controller import WamController, add_wam_controller, ma
 from hardware_sim.common.meshcat import add_meshcat, frame_camera, write_replay
 from hardware_sim.common.models import WAM_URL, make_parser
 from hardware_sim.common.runtime import tune_allocator
+from hardware_sim.common.simulator import create_simulator, exclude_collisions_within
 from hardware_sim.common.vision import CafEstimator, MotionCaptureSensor, TrackedBody
 from hardware_sim.pinch.station import add_motion_capture
 from hardware_sim.soft_catch.kinematics import (
@@ -77,7 +77,6 @@ __all__ = [
     "SoftCatchResult",
     "SoftCatchStation",
     "build_soft_catch_station",
-    "catch_figure",
     "frame_catch_camera",
     "run_soft_catch",
     "simulate_soft_catch",
@@ -134,21 +133,7 @@ class SoftCatchStation:
 
     def create_simulator(self) -> Simulator:
         """A simulator on a fresh default context (the waiting pose, the ball in hand)."""
-        simulator = Simulator(self.diagram)
-        simulator.set_target_realtime_rate(0.0)
-        self.controller.prime(simulator.get_mutable_context())
-        simulator.Initialize()
-        return simulator
-
-
-def _filter_robot_collisions(plant, scene_graph, instances) -> None:
-    """Exclude collisions among the arm and palm bodies (only the ball collides)."""
-    geometries = GeometrySet()
-    for instance in instances:
-        for index in plant.GetBodyIndices(instance):
-            geometries.Add(plant.GetCollisionGeometriesForBody(plant.get_body(index)))
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(geometries))
+        return create_simulator(self.diagram, self.controller)
 
 
 def _waiting_configuration(plant: MultibodyPlant, models: SoftCatchModels,
@@ -217,7 +202,7 @@ def build_soft_catch_station(*, scenario: SoftCatchScenario, meshcat: Meshcat | 
     plant.WeldFrames(plant.GetFrameByName("tool_mount", wam),
                      plant.GetFrameByName("palm_mount", palm), RigidTransform())
     plant.Finalize()
-    _filter_robot_collisions(plant, scene_graph, (wam, palm))
+    exclude_collisions_within(plant, scene_graph, (wam, palm))
 
     # 2. Waiting configuration.
     R_level = level_rotation(0.0)
@@ -606,48 +591,3 @@ def frame_catch_camera(meshcat: Meshcat, result: SoftCatchResult
         if math.isfinite(result.contact_time) else np.ones(len(s["t"]), bool)
     points = np.vstack([s["ball_p"][keep], s["surface_p"][keep]])
     return frame_camera(meshcat, points, pad=REPLAY_PAD)
-
-
-# --- figure ---------------------------------------------------------------------------
-
-def catch_figure(result: SoftCatchResult):
-    """Fig. 3.6 analogue: ball and end-point x, y, z vs time with the contact marked, and
-    the palm tilt of the palming PD (a ``matplotlib.figure.Figure`` on the Agg canvas)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    s = result.series
-    fig = Figure(figsize=(8.0, 9.0), dpi=110)
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(4, 1, sharex=True)
-    estimate = s["estimate"][1:4]
-    marks = ((result.detect_time, ":", "free flight detected"),
-             (result.commit_time, "--", "catch committed"),
-             (result.contact_time, "-", "first contact"))
-    for i, (ax, name) in enumerate(zip(axes[:3], "xyz")):
-        ax.plot(s["t"], s["ball_p"][:, i], color="tab:red", lw=1.5, label="ball (truth)")
-        ax.plot(s["estimate_t"], estimate[i], color="tab:orange", lw=0.8, ls=":",
-                label="ball (CAF estimate)")
-        ax.plot(s["t"], s["end_p"][:, i], color="tab:blue", lw=1.5, label="end-point (actual)")
-        ax.plot(s["reference_t"], s["reference_end_p"][:, i], color="tab:cyan", lw=0.8,
-                ls="--", label="end-point (reference)")
-        for t_mark, style, label in marks:
-            if math.isfinite(t_mark):
-                ax.axvline(t_mark, color="k", ls=style, lw=0.8, label=label if i == 0 else None)
-        ax.set_ylabel(f"{name} [m]")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="best", fontsize=7, ncol=2)
-    tilt = s["status"][PLANNER_STATUS["tilt"]]
-    axes[3].plot(s["status_t"], np.degrees(tilt[0]), label="tilt about x (command)")
-    axes[3].plot(s["status_t"], np.degrees(tilt[1]), label="tilt about y (command)")
-    axes[3].plot(s["t"], s["tilt"][:, 2], color="k", lw=0.8, label="palm tilt from level")
-    axes[3].set_ylabel("palm tilt [deg]")
-    axes[3].set_xlabel("time [s]")
-    axes[3].legend(loc="best", fontsize=7)
-    axes[3].grid(True, alpha=0.3)
-    verdict = "caught" if result.success else "failed"
-    fig.suptitle(f"Soft catch ({verdict}): ball {result.ball_speed_at_contact:.2f} m/s, "
-                 f"relative to the palm {result.relative_speed_at_contact:.3f} m/s at the "
-                 "first contact", fontsize=10)
-    fig.tight_layout()
-    return fig
