@@ -9,9 +9,10 @@ hue in the central part of the picture: a blank page, a page whose WebGL failed,
 camera that shows the whole arm from afar (Meshcat's default, measured below) fails.
 
 Measured on a 640 x 480 render (percent of the whole picture, in the central box):
-pinch station gripper 2.05, plate 0.97; soft catch palm 2.16, ball 0.10. The same
-scenes with Meshcat's default camera (no framing): gripper 0.009, plate 0.004, palm
-0.016, ball 0.013. The thresholds sit between (hand 0.5, plate 0.3, ball 0.04).
+pinch station gripper 2.05, plate 0.97; soft catch (0.65 s) palm 3.2, ball 0.16. The same
+scenes with Meshcat's default camera (no framing; soft catch run 0.75 s): gripper 0.009,
+plate 0.004, palm 0.016, ball 0.013. The thresholds sit between (hand 0.5, plate 0.3,
+ball 0.04).
 """
 
 import shutil
