@@ -7,6 +7,18 @@ stations therefore call :func:`frame_camera` (or :func:`frame_trajectories`) wit
 positions the hand and the object took during the run before writing the replay, so that
 the page opens on them. The camera pose is part of Meshcat's scene state, so it is
 stored in the HTML (and moves a live browser's view too).
+
+A station with a ``plant_state`` logger frames its run like this (after
+``PublishRecording``, before ``write_replay``)::
+
+    states = station.loggers["plant_state"].FindLog(root_context).data()
+    frame_trajectories(meshcat, plant, states, [fingertip_1, fingertip_2, object_body],
+                       pad=0.06, view_direction=(1.0, -0.4, 0.5))
+    write_replay(meshcat, out_dir / "replay.html")
+
+or, with positions it already has (any (N, 3) array, world frame, metres)::
+
+    frame_camera(meshcat, np.vstack([hand_positions, object_positions]), pad=0.06)
 """
 
 from __future__ import annotations
