@@ -5,11 +5,11 @@
   push, with one CLP ``MathematicalProgram`` re-solved per point, against the same map
   with ``scipy.optimize.linprog`` (HiGHS) per point. Target 1 s.
 * ``spring.identify_5000``: the Sec. 5.7.2 identification on the synthetic 5000-sample
-  experiment (seed 0), trust-region Gauss-Newton with MathematicalProgram QP steps,
-  against ``scipy.optimize.least_squares(loss="soft_l1")`` on the same simulation and
-  the same 7 identifiable parameters. Target 30 s. (The one-program SNOPT variant,
-  ``method="snopt"``, is not benchmarked here: it took 452 s for the same minimiser on
-  this machine.)
+  experiment (seed 0): ``scipy.optimize.least_squares(loss="soft_l1")`` with the
+  Jacobian from one batched simulation (ours), against the same call with scipy's own
+  one-simulation-per-column finite differences, same 7 identifiable parameters.
+  Target 30 s. (The one-program SNOPT variant, ``method="snopt"``, is not benchmarked
+  here: it took 452 s for the same minimiser on this machine.)
 """
 
 import numpy as np
@@ -50,7 +50,8 @@ def bench_fcmap(quick: bool) -> bench.BenchResult:
 
 
 def least_squares_baseline(trajectory, *, stride: int = 10, huber_delta: float = 1e-4):
-    """scipy least_squares (soft_l1 = pseudo-Huber) on the 7 identifiable parameters."""
+    """scipy least_squares (soft_l1 = pseudo-Huber) on the 7 identifiable parameters,
+    scipy's own finite differences (one simulation per Jacobian column)."""
     from scipy.optimize import least_squares
 
     guess = SpringGraspParams.initial_guess()
@@ -91,7 +92,7 @@ def bench_identify(quick: bool) -> bench.BenchResult:
         description=f"identify mu, K1, K2, p01, p02 from {samples} samples",
         run=lambda: identify.identify_spring_parameters(trajectory),
         baseline=lambda: least_squares_baseline(trajectory),
-        baseline_name="scipy.optimize.least_squares(loss='soft_l1'), same simulation",
+        baseline_name="least_squares with scipy's own 2-point Jacobian, same simulation",
         repeats=1 if quick else 3,
         warmup=False,
         limit=30.0,

@@ -28,9 +28,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--noise-mm", type=float, default=0.5,
                         help="fingertip noise sigma of the synthetic experiment [mm] "
                              "(default 0.5; the hand's is 0.4 of it)")
-    parser.add_argument("--method", choices=("gauss-newton", "snopt"), default="gauss-newton",
-                        help="gauss-newton: trust-region SQP with MathematicalProgram QP "
-                             "steps (default); snopt: one MathematicalProgram solved by SNOPT")
+    parser.add_argument("--method", choices=("least-squares", "snopt"), default="least-squares",
+                        help="least-squares: scipy.optimize.least_squares, soft_l1 loss "
+                             "(default); snopt: one MathematicalProgram solved by SNOPT")
     parser.add_argument("--stride", type=int, default=10,
                         help="simulate every STRIDE-th sample (default 10)")
     parser.add_argument("--out", default="out/identify", metavar="DIR",
