@@ -26,7 +26,8 @@ the same estimates to 0.001 sigma and the same standard errors to 4 digits, and 
 needs 71 simulations against 226, 44 s against 117 s in the same run); ``method="snopt"``
 solves the same cost as one ``MathematicalProgram``. The cost is the pseudo-Huber sum
 ``sum delta (sqrt(1 + (r/delta)^2) - 1)`` over all 4N coordinate residuals r, a smooth
-equivalent of the L1 cost: it differs from ``|r|`` by less than delta per residual and its minimiser tends to the L1 minimiser as delta -> 0;
+equivalent of the L1 cost: it differs from ``|r|`` by less than delta per residual and
+its minimiser tends to the L1 minimiser as delta -> 0;
 we use delta = 0.1 mm, a fifth of the fingertip noise. (An exact L1 with slack
 variables would need 4N = 20,000 slacks whose dense AutoDiff gradients pydrake's Python
 constraints cannot carry.) Gradients: forward finite differences of the simulation,
