@@ -30,6 +30,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.primitives import ZeroOrderHold
 
 from drake_slide.caf import ConstantAccelerationFilter
 from hardware_sim.common.scenario import FilterConfig, VisionConfig
@@ -41,6 +42,7 @@ __all__ = [
     "MotionCaptureSensor",
     "TrackedBody",
     "ESTIMATE_LAYOUT",
+    "add_motion_capture",
     "expected_delay_moments",
     "pose6",
 ]
@@ -454,3 +456,23 @@ class CafEstimator(LeafSystem):
                 vector.get_mutable_value()[:10] = head
             else:
                 vector.SetFromVector(head + raw)
+
+
+def add_motion_capture(builder, plant, bodies, scenario) -> MotionCaptureSensor:
+    """Add the motion-capture sensor "motion_capture" tracking ``bodies`` and wire the
+    plant state to it: directly, and through the chain of one-step zero-order holds
+    that gives it the states of the previous plant steps (``sensor.holds``). Reads
+    ``scenario.vision``, ``random_seed``, ``filter.period`` and ``plant_config``."""
+    sensor = builder.AddNamedSystem("motion_capture", MotionCaptureSensor(
+        plant=plant, bodies=bodies, config=scenario.vision, seed=scenario.random_seed,
+        window=scenario.filter.period,
+        sampled_plant_outputs=scenario.plant_config.use_sampled_output_ports))
+    previous = plant.get_state_output_port()
+    builder.Connect(previous, sensor.state_inputs[0])
+    for d in range(1, sensor.holds + 1):
+        hold = builder.AddNamedSystem(f"plant_state_hold_{d}", ZeroOrderHold(
+            scenario.plant_config.time_step, plant.num_multibody_states()))
+        builder.Connect(previous, hold.get_input_port())
+        builder.Connect(hold.get_output_port(), sensor.state_inputs[d])
+        previous = hold.get_output_port()
+    return sensor

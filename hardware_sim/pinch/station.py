@@ -66,7 +66,6 @@ from pydrake.systems.primitives import (
     LogVectorOutput,
     TrajectorySource,
     VectorLogSink,
-    ZeroOrderHold,
 )
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -85,13 +84,18 @@ from hardware_sim.common.models import (
 )
 from hardware_sim.common.runtime import tune_allocator
 from hardware_sim.common.simulator import create_simulator, exclude_collisions_within
-from hardware_sim.common.vision import CafEstimator, MotionCaptureSensor, TrackedBody, pose6
+from hardware_sim.common.vision import (
+    CafEstimator,
+    MotionCaptureSensor,
+    TrackedBody,
+    add_motion_capture,
+    pose6,
+)
 from hardware_sim.pinch.scenario import Scenario
 
 __all__ = [
     "Station",
     "add_meshcat",
-    "add_motion_capture",
     "build_bare_plant",
     "build_station",
     "check_grasp_placement",
@@ -412,26 +416,6 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
         estimator=estimator, ground_truth=truth, loggers=sinks, meshcat=meshcat,
         visualizer=visualizer, initial_wam_positions=q0, initial_object_pose=X_WB,
     )
-
-
-def add_motion_capture(builder, plant, bodies, scenario) -> MotionCaptureSensor:
-    """Add the motion-capture sensor "motion_capture" tracking ``bodies`` and wire the
-    plant state to it: directly, and through the chain of one-step zero-order holds
-    that gives it the states of the previous plant steps (``sensor.holds``). Reads
-    ``scenario.vision``, ``random_seed``, ``filter.period`` and ``plant_config``."""
-    sensor = builder.AddNamedSystem("motion_capture", MotionCaptureSensor(
-        plant=plant, bodies=bodies, config=scenario.vision, seed=scenario.random_seed,
-        window=scenario.filter.period,
-        sampled_plant_outputs=scenario.plant_config.use_sampled_output_ports))
-    previous = plant.get_state_output_port()
-    builder.Connect(previous, sensor.state_inputs[0])
-    for d in range(1, sensor.holds + 1):
-        hold = builder.AddNamedSystem(f"plant_state_hold_{d}", ZeroOrderHold(
-            scenario.plant_config.time_step, plant.num_multibody_states()))
-        builder.Connect(previous, hold.get_input_port())
-        builder.Connect(hold.get_output_port(), sensor.state_inputs[d])
-        previous = hold.get_output_port()
-    return sensor
 
 
 def add_meshcat(builder, scene_graph, meshcat: Meshcat | None, visual):

@@ -54,8 +54,13 @@ from hardware_sim.common.controller import WamController, add_wam_controller, ma
 from hardware_sim.common.models import WAM_URL, make_parser
 from hardware_sim.common.runtime import tune_allocator
 from hardware_sim.common.simulator import create_simulator, exclude_collisions_within
-from hardware_sim.common.vision import CafEstimator, MotionCaptureSensor, TrackedBody
-from hardware_sim.pinch.station import add_meshcat, add_motion_capture, write_replay
+from hardware_sim.common.vision import (
+    CafEstimator,
+    MotionCaptureSensor,
+    TrackedBody,
+    add_motion_capture,
+)
+from hardware_sim.pinch.station import add_meshcat, write_replay
 from hardware_sim.soft_catch.kinematics import (
     EndPointKinematics,
     JointLimits,
