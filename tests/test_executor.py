@@ -6,13 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from hardware_sim.common.models import exact_arm3r
 from hardware_sim.pinch.executor import StationExecutor
 from hardware_sim.pinch.hand_motion import (
     minimum_jerk_hand_motion,
     plan_from_hand_motion,
     velocity_pulse_hand_motion,
 )
+from hardware_sim.pinch.models import exact_arm3r
 from hardware_sim.pinch.scenario import load_scenario
 from hardware_sim.pinch.station import build_station
 from planning.pinch.executor import ExecutionResult, RegraspExecutor

@@ -11,17 +11,15 @@ from reference import wam_dh_frames
 
 from drake_slide.params import PinchGraspParams
 from drake_slide.resources import models_dir
-from hardware_sim.common import model_sources
-from hardware_sim.common.models import (
+from hardware_sim.common import model_sources as wam_sources
+from hardware_sim.common.models import PLANAR_HOLD, WAM_URL, make_parser, planar_wam_positions
+from hardware_sim.pinch import model_sources
+from hardware_sim.pinch.models import (
     EXACT_LINK_LENGTHS,
     GRIPPER_URL,
     OBJECT_URL,
-    PLANAR_HOLD,
-    WAM_URL,
     add_station_models,
     exact_arm3r,
-    make_parser,
-    planar_wam_positions,
 )
 from planning.pinch.arm3r import Arm3R
 
@@ -51,12 +49,14 @@ def test_every_model_loads_alone_and_has_valid_inertias(url):
 
 
 def test_committed_model_files_are_the_generator_output():
-    # The numbers in models/*.sdf are derived in hardware_sim/model_sources.py; a hand edit
-    # of a file (or a generator change without regenerating) would silently diverge.
-    for name, text in model_sources.generate_models().items():
+    # The numbers in models/*.sdf are derived in the generators; a hand edit of a file
+    # (or a generator change without regenerating) would silently diverge.
+    models = {**wam_sources.generate_models(), **model_sources.generate_models()}
+    for name, text in models.items():
         committed = (models_dir() / name).read_text()
-        assert committed == text, f"models/{name} differs from the generator: rerun " \
-                                  "python -m hardware_sim.common.model_sources"
+        assert committed == text, (
+            f"models/{name} differs from the generator: rerun python -m "
+            "hardware_sim.common.model_sources and python -m hardware_sim.pinch.model_sources")
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -118,7 +118,7 @@ def test_wam_limits_masses_and_coms_follow_the_sources(station_plant):
         body = plant.GetBodyByName(f"wam_link{i}", models.wam)
         assert body.default_mass() == pytest.approx(libbarrett_masses[i - 1]), f"link {i}"
         com = body.default_spatial_inertia().get_com()
-        np.testing.assert_allclose(com, model_sources.LINK_COMS[i - 1], atol=1e-12,
+        np.testing.assert_allclose(com, wam_sources.LINK_COMS[i - 1], atol=1e-12,
                                    err_msg=f"link {i} COM (libbarrett, DH frame)")
     # The planar configuration is inside the limits.
     for joint, value in zip((2, 3, 5), PLANAR_HOLD, strict=True):

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from drake_slide.app.cli import main
-from hardware_sim.common.models import exact_arm3r
 from hardware_sim.pinch.executor import StationExecutor
 from hardware_sim.pinch.hand_motion import (
     minimum_jerk_hand_motion,
@@ -17,6 +16,7 @@ from hardware_sim.pinch.hand_motion import (
     velocity_pulse_hand_motion,
 )
 from hardware_sim.pinch.model_vs_physics import compare_execution
+from hardware_sim.pinch.models import exact_arm3r
 from hardware_sim.pinch.regrasp import StationPlanner
 from hardware_sim.pinch.scenario import load_scenario
 from planning.pinch.iterate import iterate_regrasp

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from hardware_sim.common.models import exact_arm3r
 from hardware_sim.common.vision import ESTIMATE_LAYOUT, DelayModel, expected_delay_moments, pose6
 from hardware_sim.pinch.executor import StationExecutor, VisionStaleError
 from hardware_sim.pinch.hand_motion import minimum_jerk_hand_motion, plan_from_hand_motion
+from hardware_sim.pinch.models import exact_arm3r
 from hardware_sim.pinch.scenario import VisionConfig, load_scenario
 from hardware_sim.pinch.station import build_station
 

@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 
-from hardware_sim.common.models import exact_arm3r
 from hardware_sim.pinch.executor import StationExecutor
 from hardware_sim.pinch.hand_motion import (
     minimum_jerk_hand_motion,
@@ -13,6 +12,7 @@ from hardware_sim.pinch.hand_motion import (
     velocity_pulse_hand_motion,
 )
 from hardware_sim.pinch.measurements import coulomb_slip
+from hardware_sim.pinch.models import exact_arm3r
 from hardware_sim.pinch.scenario import load_scenario, scenario_names
 from hardware_sim.pinch.station import build_station, run
 

@@ -37,9 +37,10 @@ from hardware_sim.common.controller import (
     joint_reference,
     minimum_jerk_duration,
 )
-from hardware_sim.common.models import PLATE_THICKNESS, planar_wam_positions
+from hardware_sim.common.models import planar_wam_positions
 from hardware_sim.common.vision import ESTIMATE_LAYOUT
 from hardware_sim.pinch.clearance import ClearanceChecker
+from hardware_sim.pinch.models import PLATE_THICKNESS
 from hardware_sim.pinch.scenario import Scenario
 from hardware_sim.pinch.station import Station, build_station, planar_pose, write_replay
 from planning.pinch.executor import ExecutionResult, ExecutionTrace

@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 
-from hardware_sim.common.models import exact_arm3r
 from hardware_sim.common.vision import ESTIMATE_LAYOUT, DelayModel, expected_delay_moments
 from hardware_sim.pinch.executor import StationExecutor
 from hardware_sim.pinch.hand_motion import (
@@ -21,6 +20,7 @@ from hardware_sim.pinch.hand_motion import (
     plan_from_hand_motion,
     velocity_pulse_hand_motion,
 )
+from hardware_sim.pinch.models import exact_arm3r
 from hardware_sim.pinch.scenario import VisionConfig, load_scenario
 
 __all__ = ["coulomb_slip", "main"]

@@ -35,9 +35,9 @@ import numpy as np
 from pydrake.geometry import Meshcat
 
 from drake_slide.units import mm_deg
-from hardware_sim.common.models import exact_arm3r
 from hardware_sim.pinch.clearance import ClearanceChecker
 from hardware_sim.pinch.executor import StationExecutor
+from hardware_sim.pinch.models import exact_arm3r
 from hardware_sim.pinch.scenario import Scenario
 from planning.pinch.arm3r import Arm3R
 from planning.pinch.iterate import IterationReport, iterate_regrasp, pose_error

@@ -74,14 +74,8 @@ from drake_slide.params import ArmLimits, PinchGraspParams
 from drake_slide.pinch import gamma_max
 from drake_slide.planar_dynamics import relative_pose_body
 from drake_slide.units import rot2, wrap_angle
-from hardware_sim.common import model_sources
 from hardware_sim.common.controller import WamController, add_wam_controller, make_control_plant
-from hardware_sim.common.models import (
-    StationModels,
-    add_station_models,
-    exact_arm3r,
-    planar_wam_positions,
-)
+from hardware_sim.common.models import planar_wam_positions
 from hardware_sim.common.runtime import tune_allocator
 from hardware_sim.common.simulator import create_simulator, exclude_collisions_within
 from hardware_sim.common.vision import (
@@ -91,6 +85,8 @@ from hardware_sim.common.vision import (
     add_motion_capture,
     pose6,
 )
+from hardware_sim.pinch import model_sources
+from hardware_sim.pinch.models import StationModels, add_station_models, exact_arm3r
 from hardware_sim.pinch.scenario import Scenario
 
 __all__ = [

@@ -40,8 +40,8 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_slide.app.bench.harness import BenchResult, compare, register
 from hardware_sim.common.controller import joint_reference
-from hardware_sim.common.models import exact_arm3r
 from hardware_sim.pinch.hand_motion import plan_from_hand_motion, velocity_pulse_hand_motion
+from hardware_sim.pinch.models import exact_arm3r
 from hardware_sim.pinch.scenario import Scenario, load_scenario
 from hardware_sim.pinch.station import build_bare_plant, build_station
 
