@@ -56,7 +56,7 @@ def test_committed_model_files_are_the_generator_output():
         committed = (models_dir() / name).read_text()
         assert committed == text, (
             f"models/{name} differs from the generator: rerun python -m "
-            "hardware_sim.common.model_sources and python -m hardware_sim.pinch.model_sources")
+            "hardware_sim.regenerate_models")
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -181,3 +181,12 @@ def test_object_keeps_table_4_2_inertia_and_is_valid(station_plant):
     assert uniform < 0.5 * params.object_inertia
     assert moments[0] + moments[1] >= moments[2], "triangle inequality"
     assert body.default_spatial_inertia().IsPhysicallyValid()
+
+
+def test_every_model_file_has_a_generator():
+    from hardware_sim.regenerate_models import generate_all
+
+    generated = set(generate_all())
+    files = {path.name for path in models_dir().glob("*.sdf")}
+    assert generated == files, (f"models without a generator: {sorted(files - generated)}; "
+                                f"generated but missing: {sorted(generated - files)}")

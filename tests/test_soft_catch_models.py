@@ -18,7 +18,7 @@ from hardware_sim.soft_catch.scenario import SoftCatchScenario
 def test_committed_model_files_are_the_generator_output():
     for name, text in models.generate_models().items():
         assert (models_dir() / name).read_text() == text, \
-            f"models/{name} differs: rerun python -m hardware_sim.soft_catch.models"
+            f"models/{name} differs: rerun python -m hardware_sim.regenerate_models"
 
 
 @pytest.mark.parametrize("url, mass", [(models.PALM_URL, models.BOARD_MASS + 0.08),

@@ -3,7 +3,7 @@
 The model files are data, but the numbers in them are derived, so the derivation lives
 here as code and the files are its output. Regenerate after a change with::
 
-    python -m hardware_sim.common.model_sources     # rewrites models/wam7.sdf
+    python -m hardware_sim.regenerate_models
 
 ``tests/test_models.py`` checks that the committed files equal this module's output.
 
@@ -30,7 +30,6 @@ Sources (``shared/spec/hardware-facts.md``, thesis Table 4.2 and App. B):
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 from hardware_sim.common.sdf import (
     AXIS_RPY,
@@ -45,13 +44,11 @@ from hardware_sim.common.sdf import (
     number,
     vector,
     visual,
-    write_model_files,
 )
 
 __all__ = [
     "DH_TABLE",
     "generate_models",
-    "write_models",
 ]
 
 GENERATOR = "hardware_sim/common/model_sources.py"
@@ -167,19 +164,3 @@ def _wam_sdf() -> str:
 def generate_models() -> dict[str, str]:
     """File name -> SDFormat text of the model generated here (the WAM)."""
     return {"wam7.sdf": _wam_sdf()}
-
-
-def write_models(directory: str | Path, models: dict[str, str] | None = None) -> list[Path]:
-    """Write ``models`` (default: the WAM) into ``directory``, atomically file by file."""
-    return write_model_files(directory, generate_models() if models is None else models)
-
-
-def main() -> None:
-    from drake_slide.resources import models_dir
-
-    for path in write_models(models_dir()):
-        print(f"wrote {path}")
-
-
-if __name__ == "__main__":
-    main()

@@ -1,6 +1,6 @@
 """Generate the SDFormat models of the pinch station's gripper and plate.
 
-Regenerate after a change with ``python -m hardware_sim.pinch.model_sources`` (rewrites
+Regenerate after a change with ``python -m hardware_sim.regenerate_models`` (rewrites
 ``models/pinch_gripper.sdf`` and ``models/laminar_object.sdf``); ``tests/test_models.py``
 checks that the committed files equal this output. The SDF text is written with
 :mod:`hardware_sim.common.sdf`.
@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 
@@ -53,7 +52,6 @@ from hardware_sim.common.sdf import (
     number,
     vector,
     visual,
-    write_model_files,
 )
 
 __all__ = [
@@ -61,7 +59,6 @@ __all__ = [
     "OBJECT_INERTIA",
     "PLATE_THICKNESS",
     "generate_models",
-    "write_models",
 ]
 
 GENERATOR = "hardware_sim/pinch/model_sources.py"
@@ -303,19 +300,3 @@ def _object_sdf() -> str:
 def generate_models() -> dict[str, str]:
     """File name -> SDFormat text of the pinch gripper and the laminar object."""
     return {"pinch_gripper.sdf": _gripper_sdf(), "laminar_object.sdf": _object_sdf()}
-
-
-def write_models(directory: str | Path, models: dict[str, str] | None = None) -> list[Path]:
-    """Write ``models`` (default: the gripper and the plate) into ``directory``."""
-    return write_model_files(directory, generate_models() if models is None else models)
-
-
-def main() -> None:
-    from drake_slide.resources import models_dir
-
-    for path in write_models(models_dir()):
-        print(f"wrote {path}")
-
-
-if __name__ == "__main__":
-    main()

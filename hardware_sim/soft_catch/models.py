@@ -4,7 +4,7 @@ The thesis replaced the Allegro hand by "a 1 x 1 ft plastic pad" to lighten the 
 the arm and caught "a pressure ball with a diameter of 2.5 in". Neither is specified
 further, so the numbers below are choices, each stated with its reason. The files
 ``models/palm_board.sdf`` and ``models/ball.sdf`` are this module's output; regenerate
-with ``python -m hardware_sim.soft_catch.models`` (``tests/test_soft_catch_models.py``
+with ``python -m hardware_sim.regenerate_models`` (``tests/test_soft_catch_models.py``
 checks the committed files equal it).
 
 * **Palm board** (``palm_board.sdf``): a 0.3048 m x 0.3048 m x 4 mm polypropylene sheet
@@ -39,7 +39,6 @@ bounce to nothing too and rolls 40 % slow. Measured with the drop and tilt tests
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
@@ -55,7 +54,6 @@ from hardware_sim.common.sdf import (
     number,
     vector,
     visual,
-    write_model_files,
 )
 
 __all__ = [
@@ -69,7 +67,6 @@ __all__ = [
     "PALM_SURFACE_OFFSET",
     "PALM_URL",
     "generate_models",
-    "write_models",
 ]
 
 PALM_URL = "package://drake_slide/palm_board.sdf"
@@ -200,19 +197,3 @@ def _ball_sdf() -> str:
 def generate_models() -> dict[str, str]:
     """File name -> SDFormat text of the soft-catch models."""
     return {"palm_board.sdf": _palm_sdf(), "ball.sdf": _ball_sdf()}
-
-
-def write_models(directory: str | Path) -> list[Path]:
-    """Write the soft-catch models into ``directory`` (atomically, file by file)."""
-    return write_model_files(directory, generate_models())
-
-
-def main() -> None:
-    from drake_slide.resources import models_dir
-
-    for path in write_models(models_dir()):
-        print(f"wrote {path}")
-
-
-if __name__ == "__main__":
-    main()
