@@ -7,8 +7,9 @@ import pytest
 
 from drake_slide.params import ArmLimits
 from hardware_sim.common.controller import PLANAR_JOINT_INDICES, hold_trajectory
-from hardware_sim.common.models import exact_arm3r, planar_wam_positions
+from hardware_sim.common.models import planar_wam_positions
 from hardware_sim.common.vision import ESTIMATE_LAYOUT
+from hardware_sim.pinch.models import exact_arm3r
 from hardware_sim.pinch.scenario import SlideFeedbackConfig
 from hardware_sim.pinch.slide_feedback import FEEDBACK_STATE, SlideFeedback
 from planning.pinch.plan import hermite
@@ -161,7 +162,7 @@ def test_station_feedback_runs_at_500_hz_and_falls_back_during_a_vision_dropout(
     assert 10 <= report.ticks_stale <= 35, report
     assert report.ticks_saturated == 0, report
     # The grasp sticks under this gentle motion; the feedback must not disturb it.
-    r = result.extra["r_f_B_true_full"]
+    r = result.trace.r_f_B
     assert np.linalg.norm(r[-1, :2] - r[0, :2]) < 3e-4, (r[0], r[-1])
 
 

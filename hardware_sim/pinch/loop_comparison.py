@@ -37,10 +37,10 @@ def _mm_deg(e):
 
 def _trace(record, step: float = 0.005) -> dict | None:
     e = record.execution
-    if e is None or "t_true" not in e.extra:
+    if e is None or e.trace is None:
         return None
-    t = np.asarray(e.extra["t_true"], float)
-    r = np.asarray(e.extra["r_f_B_true_full"], float)
+    t = np.asarray(e.trace.t, float)
+    r = np.asarray(e.trace.r_f_B, float)
     keep = np.searchsorted(t, np.arange(t[0], t[-1], step))
     plan = record.plan
     planned = np.array([plan.r_f_B.value(min(max(ti, plan.r_f_B.start_time()),

@@ -100,24 +100,22 @@ def observation_from_execution(result: ExecutionResult, plan: DynamicRegraspPlan
                                ) -> SlideObservation:
     """The :class:`SlideObservation` of an executed plan (station or analytic executor).
 
-    Uses only what a real testbed has: the hand from the encoders (``extra["q_hand_actual"]``
-    and, on the station, ``extra["v_hand_actual"]``; otherwise its finite difference) and
-    the measured r_f^B (``result.r_f_B_measured``); never the true r_f^B.
+    Uses only what a real testbed has: the hand from the encoders (``result.trace.q_hand``
+    and, on the station, ``trace.v_hand``; otherwise its finite difference) and the
+    measured r_f^B (``result.r_f_B_measured``); never the true r_f^B.
     """
     if not result.success:
         raise ValueError(f"result.success = False ({result.reason}); nothing to estimate from")
-    extra = result.extra
-    if "q_hand_actual" not in extra:
-        raise ValueError("result.extra lacks 'q_hand_actual' (the executed hand motion)")
-    q = np.array(extra["q_hand_actual"], float)
-    t = np.asarray(extra.get("t_true", result.t), float)
-    if t.size != q.shape[0]:
-        raise ValueError(f"hand samples: {t.size} times for {q.shape[0]} poses")
+    trace = result.trace
+    if trace is None:
+        raise ValueError("result.trace is None (the executed hand motion is needed)")
+    q = np.array(trace.q_hand, float)
+    t = np.asarray(trace.t, float)
     q[:, 2] = np.unwrap(q[:, 2])
     keep = np.concatenate([[True], np.diff(t) > 1e-12])
     t, q = t[keep], q[keep]
-    if "v_hand_actual" in extra:
-        v = np.asarray(extra["v_hand_actual"], float)[keep]
+    if trace.v_hand is not None:
+        v = np.asarray(trace.v_hand, float)[keep]
     else:
         v = np.gradient(q, t, axis=0)
     return SlideObservation(t_hand=t, q_hand=q, v_hand=v, t_measured=np.asarray(result.t),

@@ -22,8 +22,9 @@ from drake_slide.app.bench import harness as bench
 
 def _feedback_system():
     from hardware_sim.common.controller import PLANAR_JOINT_INDICES, hold_trajectory
-    from hardware_sim.common.models import exact_arm3r, planar_wam_positions
+    from hardware_sim.common.models import planar_wam_positions
     from hardware_sim.common.vision import ESTIMATE_LAYOUT
+    from hardware_sim.pinch.models import exact_arm3r
     from hardware_sim.pinch.scenario import SlideFeedbackConfig
     from hardware_sim.pinch.slide_feedback import SlideFeedback
     from planning.pinch.plan import hermite

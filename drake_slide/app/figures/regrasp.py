@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from drake_slide.app.figures.pinch import _new_figure, save_figure
+from drake_slide.app.figures import new_figure, save_figure
 
 __all__ = [
     "feedback_comparison_figure",
@@ -58,9 +58,9 @@ def relative_pose_figure(record, *, title: str = ""):
     t_ref = np.linspace(0.0, plan.total_time, 400)
     ref = _sample(plan.r_f_B, t_ref)
     measured = np.array(e.r_f_B_measured, float).reshape(-1, 3)
-    t_true = np.asarray(e.extra.get("t_true", []), float)
-    true = np.asarray(e.extra.get("r_f_B_true_full", np.zeros((0, 3))), float).reshape(-1, 3)
-    fig = _new_figure(6.4, 6.6)
+    t_true = np.zeros(0) if e.trace is None else np.asarray(e.trace.t, float)
+    true = np.zeros((0, 3)) if e.trace is None else np.asarray(e.trace.r_f_B, float)
+    fig = new_figure(6.4, 6.6)
     axes = fig.subplots(3, 1, sharex=True)
     for i, ax in enumerate(axes):
         _shade(ax, plan)
@@ -88,14 +88,14 @@ def finger_tracking_figure(record, *, title: str = ""):
     plan, e = record.plan, record.execution
     t_ref = np.linspace(0.0, plan.total_time, 400)
     ref = _sample(plan.q_hand, t_ref)
-    t = np.asarray(e.extra["t_true"], float)
-    actual = np.array(e.extra["q_hand_actual"], float).reshape(-1, 3)
+    t = np.asarray(e.trace.t, float)
+    actual = np.array(e.trace.q_hand, float).reshape(-1, 3)
     if actual.size:
         actual[:, 2] = _near(actual[:, 2], ref[0, 2])
     window = (t >= 0.0) & (t <= plan.total_time)
     planned_at = _sample(plan.q_hand, t[window])
     error = actual[window] - planned_at
-    fig = _new_figure(10.0, 6.6)
+    fig = new_figure(10.0, 6.6)
     axes = fig.subplots(3, 2, sharex=True)
     for i in range(3):
         ax, ax_e = axes[i]
@@ -126,7 +126,7 @@ def finger_tracking_figure(record, *, title: str = ""):
 def iterations_figure(records, *, title: str = ""):
     """Fig. 4.15: planned (dashed) and actual (solid: ground truth; faint: vision + CAF)
     r_f^B per iteration in (x, y, theta); triangles start, circles end; two viewpoints."""
-    fig = _new_figure(11.0, 5.2)
+    fig = new_figure(11.0, 5.2)
     views = ((22, -60), (8, 30))
     axes = [fig.add_subplot(1, 2, k + 1, projection="3d") for k in range(2)]
     colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
@@ -142,8 +142,8 @@ def iterations_figure(records, *, title: str = ""):
             if measured.size:
                 ax.plot(measured[:, 0], measured[:, 1], measured[:, 2], "-", color=color,
                         lw=0.5, alpha=0.3)
-            true = np.asarray(e.extra.get("r_f_B_true_full", np.zeros((0, 3))),
-                              float).reshape(-1, 3) * _SCALE
+            true = (np.zeros((0, 3)) if e.trace is None
+                    else np.asarray(e.trace.r_f_B, float) * _SCALE)
             actual = true if true.size else measured
             if actual.size:
                 ax.plot(actual[:, 0], actual[:, 1], actual[:, 2], "-", color=color, lw=1.6,
@@ -193,7 +193,7 @@ def trial_errors_figure(errors, *, title: str = ""):
     errors = np.asarray(errors, float)
     n_groups = errors.shape[1]
     labels = ["start"] + [f"after {k}" for k in range(n_groups - 1)]
-    fig = _new_figure(10.0, 3.8)
+    fig = new_figure(10.0, 3.8)
     axes = fig.subplots(1, 3)
     for i, ax in enumerate(axes):
         groups = [errors[:, g, i][np.isfinite(errors[:, g, i])] for g in range(n_groups)]
@@ -211,7 +211,7 @@ def planning_time_figure(times, *, title: str = ""):
     [s] with NaN for iterations that did not run."""
     times = np.asarray(times, float)
     labels = [f"iteration {k}" for k in range(times.shape[1])]
-    fig = _new_figure(5.2, 3.8)
+    fig = new_figure(5.2, 3.8)
     ax = fig.add_subplot(1, 1, 1)
     groups = [times[:, k][np.isfinite(times[:, k])] for k in range(times.shape[1])]
     _boxes(ax, groups, labels, _ITER_COLORS[1:])
@@ -227,7 +227,7 @@ def feedback_comparison_figure(traces: dict, *, title: str = ""):
     Fig. 4.13): ``traces`` maps a label (e.g. "open loop", "feedback") to a trace dict of
     :func:`hardware_sim.pinch.loop_comparison.run_case` (``first_trace``); the plan of
     the first trace is drawn red dashed, each run's ground truth solid."""
-    fig = _new_figure(6.4, 6.6)
+    fig = new_figure(6.4, 6.6)
     axes = fig.subplots(3, 1, sharex=True)
     colours = ("k", "tab:blue", "tab:orange", "tab:purple")
     first = next(iter(traces.values()))
