@@ -79,6 +79,11 @@ class DynamicRegraspPlan:
     # The 15 design variables [T1, T2, T3, q_o(0), q_o(T1), qdot_o(T1), q_o(T_total)].
     decision_variables: np.ndarray | None = None
     validation: PlanValidation | None = None
+    # Planner effort: constraint evaluations (all solves), starts tried, and wall seconds
+    # per stage (guess_scoring, solve_start<k>, robust_solve, validation, refine).
+    evaluations: int = 0
+    starts_tried: int = 0
+    stage_times: dict = dataclasses.field(default_factory=dict)
 
     @property
     def total_time(self) -> float:

@@ -56,6 +56,7 @@ from drake_slide.params import ArmLimits, PinchGraspParams
 from drake_slide.pinch import PinchGrasp
 from drake_slide.planar_dynamics import relative_to_world
 from planning.arm3r import Arm3R
+from planning.gauge_batch import GaugeRows
 from planning.plan import DynamicRegraspPlan, hermite
 
 __all__ = [
@@ -117,6 +118,11 @@ class PlannerConfig:
     max_starts: int = 3
     # Relative poses closer than this are "already there" [m, rad].
     min_regrasp: tuple = (2e-4, math.radians(0.05))
+    # A start that ends without a plan but needing more than this times limit_scale of
+    # the rate limits ends the search (the next starts are not tried); validated on the
+    # feasible-by-construction problems (planning.feasible_problems), see the benchmark
+    # planner.feasible. math.inf disables it.
+    give_up_utilisation: float = 1.3
     # Major iterations per start, and SNOPT's optimality tolerance (a feasible plan
     # within the limits is what matters, not the exact minimum of s).
     max_iterations: int = 300
@@ -133,6 +139,9 @@ class PlannerConfig:
     regularisation: float = 0.0
     # SNOPT "Scale option" (0: none; 1, 2 measured no faster here).
     snopt_scale_option: int = 0
+    # Rate limits as one row s^2 - (value / lim)^2 >= 0 per sample (see program_rows)
+    # instead of two linear ones.
+    squared_rate_rows: bool = False
 
     def __post_init__(self):
         if self.solver not in SOLVERS:
@@ -285,6 +294,12 @@ class RegraspProblem:
         self.r_B = self.r_init[None] + self.sigma[:, None] * delta[None]
         self.onset_nodes = np.nonzero(self.tau <= 0.25 + 1e-12)[0]
         self.gls_onset = [self.pinch.grasp_limit_surface(self.r_B[i, :2]) for i in self.onset_nodes]
+        # All gauges of one evaluation in one batched Newton solve: rows of phase 1 (the
+        # GLS at r_init), phase 3 (at r_goal) and the onset nodes (one GLS each).
+        n_s, n_on = config.n_stick_samples, len(self.onset_nodes)
+        self.gauge_rows = GaugeRows(
+            [self.gls_init, self.gls_goal] + self.gls_onset,
+            [0] * n_s + [1] * n_s + list(range(2, 2 + n_on)))
         direction = np.broadcast_to(delta, (len(tau), 3))
         f_finger = self.pinch.friction_wrench(self.r_B[:, :2], direction)  # F+ in body axes
         x, y = self.r_B[:, 0], self.r_B[:, 1]
@@ -375,12 +390,14 @@ class RegraspProblem:
         )
 
     def _attached(self, q_o, q_o_dot, q_o_ddot, r_B):
-        """Finger motion rigidly attached to the object at relative pose r_B."""
-        zeros = np.zeros_like(_val(q_o))
-        r_B_rows = np.broadcast_to(r_B, zeros.shape)
-        r_f, r_f_d, r_f_dd = relative_to_world(
-            r_B_rows, zeros, zeros, q_o[..., 2], q_o_dot[..., 2], q_o_ddot[..., 2]
-        )
+        """Finger motion rigidly attached to the object at relative pose r_B (Eqs. 4.18-4.20
+        with r^B constant: r_f = T r, r_f_dot = thd T' r, r_f_ddot = -thd^2 T r + thdd T' r)."""
+        px, py, dpx, dpy = _rotated(r_B, q_o[..., 2])
+        w, a = q_o_dot[..., 2], q_o_ddot[..., 2]
+        w2 = w * w
+        r_f = _stack_cols(px, py, 0.0 * w + r_B[..., 2])
+        r_f_d = _stack_cols(w * dpx, w * dpy, 0.0 * w)
+        r_f_dd = _stack_cols(a * dpx - w2 * px, a * dpy - w2 * py, 0.0 * w)
         return q_o + r_f, q_o_dot + r_f_d, q_o_ddot + r_f_dd
 
     def required_wrench_body(self, samples: PhaseSamples):
@@ -393,27 +410,46 @@ class RegraspProblem:
         items = [c * fx + s * fy, -s * fx + c * fy, fz]
         return stack(items, axis=-1) if isinstance(fx, Dual) else np.stack(items, axis=-1)
 
-    def constraints(self, x) -> dict:
+    def _raw(self, x) -> dict:
+        """The quantities every constraint is made of, at x = [z (15), s(, m)]: gauges of
+        the required wrenches (Eq. 4.12-4.13), the elbow cosine (reach) and the joint
+        motion at all samples. Works on floats and Duals."""
+        z = x[:15]
+        ph1, ph2, ph3 = self.motion(z)
+        # Required wrenches of both sticking phases and of the onset nodes, one gauge solve.
+        wrenches = _concat([self.required_wrench_body(ph1), self.required_wrench_body(ph3),
+                            self._onset_wrench(ph2)])
+        pose = _concat([ph1.q_f, ph2.q_f, ph3.q_f])
+        pose_d = _concat([ph1.q_f_dot, ph2.q_f_dot, ph3.q_f_dot])
+        pose_dd = _concat([ph1.q_f_ddot, ph2.q_f_ddot, ph3.q_f_ddot])
+        return {
+            "gauge": _batched_gauge(self.gauge_rows, wrenches),
+            "elbow_cosine": self.arm.elbow_cosine(pose),
+            "joints": self.arm.joint_motion(pose, pose_d, pose_dd, clip=True),
+        }
+
+    def constraints(self, x, *, raw: dict | None = None) -> dict:
         """Named constraint values at x = [z (15), s], each an array that must be >= 0.
 
         s is the fraction of the Table 4.1 velocity and acceleration limits the motion may
         use; those constraints read s lim_min <= value <= s lim_max, normalised by the
         limit. Works on floats and Duals.
         """
-        z, util = x[:15], x[15]
+        util = x[15]
         margin = x[16] if len(x) > 16 else self.config.slip_margin
-        ph1, ph2, ph3 = self.motion(z)
-        out = {}
-        for name, phase, gls in (("stick_phase1", ph1, self.gls_init),
-                                 ("stick_phase3", ph3, self.gls_goal)):
-            wrench = self.required_wrench_body(phase)
-            out[name] = (1.0 - self.config.stick_margin) - _gauge(gls, wrench)
-        out["slip_onset"] = self._slip_onset(ph2, margin)
-        pose = _concat([ph1.q_f, ph2.q_f, ph3.q_f])
-        pose_d = _concat([ph1.q_f_dot, ph2.q_f_dot, ph3.q_f_dot])
-        pose_dd = _concat([ph1.q_f_ddot, ph2.q_f_ddot, ph3.q_f_ddot])
-        out["workspace"] = self.arm.workspace_margin(pose).reshape(-1)
-        motion = self.arm.joint_motion(pose, pose_d, pose_dd, clip=True)
+        raw = self._raw(x) if raw is None else raw
+        gauge = raw["gauge"]
+        n_s = self.config.n_stick_samples
+        keep = 1.0 - self.config.stick_margin
+        out = {
+            "stick_phase1": keep - gauge[:n_s],
+            "stick_phase3": keep - gauge[n_s:2 * n_s],
+            "slip_onset": gauge[2 * n_s:] - (1.0 + margin),
+        }
+        cmax = math.cos(self.arm.min_elbow_angle)
+        c2 = raw["elbow_cosine"]
+        out["workspace"] = _concat([(cmax - c2).reshape(-1), (c2 + cmax).reshape(-1)])
+        motion = raw["joints"]
         lim = self.arm.limits
         q = motion.q
         pm = self.config.position_margin
@@ -428,24 +464,61 @@ class RegraspProblem:
             out[name] = _concat([upper.reshape(-1), lower.reshape(-1)])
         return out
 
-    def _slip_onset(self, ph2: PhaseSamples, margin):
-        """gauge(sticking wrench for the planned hand motion) - (1 + slip_margin) >= 0."""
+    def program_rows(self, x) -> dict:
+        """The constraints as MathematicalProgram rows: name -> (value, lower, upper).
+
+        The same sets as :meth:`constraints` with fewer rows: the joint positions and the
+        elbow cosine get two-sided constant bounds (one row per sample instead of two),
+        and symmetric rate limits |value| <= s lim read s^2 - (value / lim)^2 >= 0 (one
+        row; equivalent for s >= 0, which the bounds on s keep).
+        """
+        raw = self._raw(x)
+        full = self.constraints(x, raw=raw)
+        inf = np.inf
+        rows = {}
+        for name in ("stick_phase1", "stick_phase3", "slip_onset"):
+            v = full[name]
+            rows[name] = (v, np.zeros(v.shape), np.full(v.shape, inf))
+        cmax = math.cos(self.arm.min_elbow_angle)
+        c2 = raw["elbow_cosine"].reshape(-1)
+        rows["workspace"] = (c2, np.full(c2.shape, -cmax), np.full(c2.shape, cmax))
+        motion = raw["joints"]
+        lim = self.arm.limits
+        pm = self.config.position_margin
+        q = motion.q
+        n = _val(q).shape[0]
+        rows["joint_position"] = (q.reshape(-1), np.tile(lim.position_min + pm, n),
+                                  np.tile(lim.position_max - pm, n))
+        util = x[15]
+        for name, value, low, high in (
+            ("joint_velocity", motion.qd, lim.velocity_min, lim.velocity_max),
+            ("joint_acceleration", motion.qdd, lim.acceleration_min, lim.acceleration_max),
+        ):
+            if self.config.squared_rate_rows and np.allclose(-low, high):
+                r = value * (1.0 / high)
+                v = (util * util - r * r).reshape(-1)
+            else:
+                v = full[name]
+            rows[name] = (v, np.zeros(v.shape), np.full(v.shape, inf))
+        return rows
+
+    def _onset_wrench(self, ph2: PhaseSamples):
+        """Body-axes wrench that sticking would need at the onset nodes (first quarter of
+        the slide) for the planned hand motion (Eq. 4.13 with the object rigidly attached
+        at r^B(tau): theta_o = theta_f - theta_r, CM acceleration from Eq. 4.20)."""
         idx = self.onset_nodes
-        pieces = []
-        for k, gls in zip(idx, self.gls_onset):
-            r_B = self.r_B[k]
-            q_f, qd_f, qdd_f = ph2.q_f[k], ph2.q_f_dot[k], ph2.q_f_ddot[k]
-            zero = np.zeros(3)
-            # Object rigidly attached at r_B: theta_o = theta_f - theta_r, and the
-            # acceleration of its CM from Eq. (4.20) with zero relative motion.
-            theta = q_f[2] - r_B[2]
-            _, _, r_dd = relative_to_world(r_B, zero, zero, theta, qd_f[2], qdd_f[2])
-            qdd_o = qdd_f - r_dd
-            samples = PhaseSamples(np.zeros(1), _row(_stack3(q_f[0] - 0.0 * theta, q_f[1], theta)),
-                                   None, _row(qdd_o), None, None, None)
-            pieces.append(_gauge(gls, self.required_wrench_body(samples)))
-        onset = _concat(pieces)
-        return onset - (1.0 + margin)
+        r_B = self.r_B[idx]
+        q_f, qdd_f = ph2.q_f[idx], ph2.q_f_ddot[idx]
+        qd_w = ph2.q_f_dot[idx][:, 2]
+        theta = q_f[:, 2] - r_B[:, 2]
+        px, py, dpx, dpy = _rotated(r_B, theta)
+        w2 = qd_w * qd_w
+        a = qdd_f[:, 2]
+        qdd_o = _stack_cols(qdd_f[:, 0] - (a * dpx - w2 * px), qdd_f[:, 1] - (a * dpy - w2 * py),
+                            a)
+        samples = PhaseSamples(np.zeros(len(idx)), _stack_cols(q_f[:, 0], q_f[:, 1], theta),
+                               None, qdd_o, None, None, None)
+        return self.required_wrench_body(samples)
 
     def utilisation(self, z) -> float:
         """Largest |joint velocity or acceleration| / limit over the samples (floats)."""
@@ -453,11 +526,8 @@ class RegraspProblem:
         pose = np.concatenate([p.q_f for p in ph])
         pose_d = np.concatenate([p.q_f_dot for p in ph])
         pose_dd = np.concatenate([p.q_f_ddot for p in ph])
-        m = self.arm.joint_motion(pose, pose_d, pose_dd, clip=True)
-        lim = self.arm.limits
-        ratios = [m.qd / lim.velocity_max, m.qd / lim.velocity_min,
-                  m.qdd / lim.acceleration_max, m.qdd / lim.acceleration_min]
-        return float(np.max(np.concatenate(ratios)))
+        return _utilisation(self.arm.joint_motion(pose, pose_d, pose_dd, clip=True),
+                            self.arm.limits)
 
     # -- heuristic initial guess -------------------------------------------------------
     def spin_guess(self, *, omega: float, t2: float, theta1: float, centre) -> np.ndarray:
@@ -512,11 +582,13 @@ class RegraspProblem:
 
     def violation(self, z) -> float:
         """Guess score: summed violations of the hard constraints plus the utilisation."""
-        util = self.utilisation(z)
+        x = np.concatenate([np.asarray(z, float), [1.0]])
+        raw = self._raw(x)
+        util = _utilisation(raw["joints"], self.arm.limits)
         if not np.isfinite(util):
             return np.inf
         total = util
-        values = self.constraints(np.concatenate([np.asarray(z, float), [util]]))
+        values = self.constraints(x, raw=raw)
         for name in ("stick_phase1", "stick_phase3", "slip_onset", "workspace",
                      "joint_position"):
             total += 10.0 * float(np.sum(np.maximum(0.0, -values[name])))
@@ -577,6 +649,35 @@ def _concat(items):
     return np.concatenate(items)
 
 
+def _utilisation(m, lim) -> float:
+    """Largest joint velocity or acceleration / its Table 4.1 limit (float motion)."""
+    ratios = [m.qd / lim.velocity_max, m.qd / lim.velocity_min,
+              m.qdd / lim.acceleration_max, m.qdd / lim.acceleration_min]
+    return float(np.max(np.concatenate(ratios)))
+
+
+def _rotated(r_B, theta):
+    """T(theta) r and dT/dtheta r for constant r_B (..., 3): (px, py, dpx, dpy)."""
+    c, sn = np.cos(theta), np.sin(theta)
+    x, y = r_B[..., 0], r_B[..., 1]
+    px, py = c * x - sn * y, sn * x + c * y
+    return px, py, -py, px
+
+
+def _stack_cols(a, b, c):
+    if any(isinstance(v, Dual) for v in (a, b, c)):
+        return stack([a, b, c], axis=-1)
+    return np.stack([a, b, c], axis=-1)
+
+
+def _batched_gauge(rows: GaugeRows, wrench):
+    """Gauges of wrench rows (float or Dual) with per-row surfaces; derivative u* . dw."""
+    gauge, normal = rows.solve(_val(wrench))
+    if isinstance(wrench, Dual):
+        return Dual(gauge, np.einsum("mi,mij->mj", normal, wrench.grad))
+    return gauge
+
+
 def _gauge(gls: GraspLimitSurface, wrench):
     """Gauge of wrench rows (float or Dual); derivative u* . d wrench (envelope theorem)."""
     values = _val(wrench)
@@ -600,9 +701,10 @@ class _Evaluator:
         self.evaluations = 0
 
     def values(self, z_float: np.ndarray) -> dict:
+        """name -> (Dual value, lower, upper) of the program rows at z_float."""
         key = z_float.tobytes()
         if key != self._key:
-            self._values = self.problem.constraints(seed(z_float))
+            self._values = self.problem.program_rows(seed(z_float))
             self._key = key
             self.evaluations += 1
         return self._values
@@ -612,9 +714,9 @@ class _Evaluator:
             if z.dtype == object:
                 zv = ExtractValue(z).ravel()
                 dz = ExtractGradient(z)
-                d = self.values(zv)[name]
+                d = self.values(zv)[name][0]
                 return InitializeAutoDiff(d.val, d.grad @ dz)
-            return self.values(np.asarray(z, dtype=float))[name].val
+            return self.values(np.asarray(z, dtype=float))[name][0].val
 
         return constraint
 
@@ -665,12 +767,10 @@ def _build_program(problem: RegraspProblem, x0: np.ndarray, robust: bool = False
     prog.AddBoundingBoxConstraint(low[15:], high[15:], xs[15:]).evaluator(
     ).set_description("utilisation_and_margin_bounds")
     evaluator = _Evaluator(problem)
-    sizes = {k: v.val.size for k, v in problem.constraints(seed(x0)).items()}
+    rows = evaluator.values(np.asarray(x0, float))
     for name in CONSTRAINT_NAMES:
-        binding = prog.AddConstraint(
-            evaluator.make(name), np.zeros(sizes[name]), np.full(sizes[name], np.inf), xs,
-            description=name,
-        )
+        _, lower, upper = rows[name]
+        binding = prog.AddConstraint(evaluator.make(name), lower, upper, xs, description=name)
         binding.evaluator().set_description(name)
     prog.AddLinearCost(_objective_weights(problem, robust), 0.0, xs)
     if cfg.regularisation > 0:
@@ -692,6 +792,17 @@ def residuals(problem: RegraspProblem, z: np.ndarray) -> dict:
     return out
 
 
+def _one_sided(value: Dual, lower, upper) -> Dual:
+    """Rows lower <= value <= upper as [value - lower; upper - value] >= 0 (finite bounds)."""
+    parts = []
+    lo, up = np.isfinite(lower), np.isfinite(upper)
+    if np.any(lo):
+        parts.append(value[lo] - lower[lo])
+    if np.any(up):
+        parts.append(upper[up] - value[up])
+    return _concat(parts)
+
+
 def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray, robust: bool = False):
     """The same program with scipy's SLSQP (the Python counterpart of fmincon SQP)."""
     from scipy.optimize import minimize
@@ -702,8 +813,8 @@ def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray, robust: bool = False):
     for name in CONSTRAINT_NAMES:
         cons.append({
             "type": "ineq",
-            "fun": (lambda v, n=name: evaluator.values(v)[n].val),
-            "jac": (lambda v, n=name: evaluator.values(v)[n].grad),
+            "fun": (lambda v, n=name: _one_sided(*evaluator.values(v)[n]).val),
+            "jac": (lambda v, n=name: _one_sided(*evaluator.values(v)[n]).grad),
         })
     cfg = problem.config
     low, high = _variable_bounds(problem, robust)
@@ -763,21 +874,36 @@ def _acceptable(problem: RegraspProblem, x: np.ndarray) -> bool:
     return max(res.values()) <= problem.config.feasibility_tolerance
 
 
-def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None):
+def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None,
+                  stats: dict | None = None):
     """Solve; returns (x = [z, s], solver_success, status, evaluations, solve seconds).
 
     Without ``guess`` it starts from the best-scored heuristic guess and, while the
     result is not within the limits, from the next ones (up to ``max_starts``),
     keeping the best (lowest utilisation among feasible, else lowest violation).
+    It gives up early (``PlannerConfig.give_up_utilisation``) when a start ends needing
+    far more than the limits allow. ``stats`` (a dict) receives the evaluation count,
+    the starts tried and the seconds of each stage.
     """
     start = time.perf_counter()
+    stats = {} if stats is None else stats
+    times = stats.setdefault("stage_times", {})
+    cfg = problem.config
     # initial_guess(count=1) returns one array, not a list: make rows either way.
-    guesses = np.atleast_2d(np.asarray(guess, float)[:15] if guess is not None
-                            else problem.initial_guess(count=problem.config.max_starts))
+    if guess is not None:
+        guesses = np.atleast_2d(np.asarray(guess, float)[:15])
+    else:
+        t0 = time.perf_counter()
+        guesses = np.atleast_2d(problem.initial_guess(count=cfg.max_starts))
+        times["guess_scoring"] = time.perf_counter() - t0
     best = None
     total_evaluations = 0
+    stats["gave_up"] = ""
     for attempt, g in enumerate(guesses):
+        t0 = time.perf_counter()
         x, ok, status, evaluations = _solve_once(problem, g)
+        times[f"solve_start{attempt + 1}"] = time.perf_counter() - t0
+        stats["starts_tried"] = stats.get("starts_tried", 0) + 1
         total_evaluations += evaluations
         good = _acceptable(problem, x)
         key = (0 if good else 1, float(x[15]) if good else problem.violation(x[:15]))
@@ -785,7 +911,15 @@ def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None):
             best = (key, x, ok, status + (f" (start {attempt + 1})" if attempt else ""))
         if good:
             break
+        util = float(x[15]) if np.all(np.isfinite(x)) else math.inf
+        if util > cfg.give_up_utilisation * cfg.limit_scale:
+            stats["gave_up"] = (
+                f"gave up after start {attempt + 1}: it ends needing {util:.2f} x the rate "
+                f"limits, over give_up_utilisation = {cfg.give_up_utilisation:g} x the "
+                f"allowed {cfg.limit_scale:g}")
+            break
     _, x, ok, status = best
+    stats["evaluations"] = stats.get("evaluations", 0) + total_evaluations
     return x, ok, status, total_evaluations, time.perf_counter() - start
 
 
@@ -825,16 +959,21 @@ def plan_dynamic_regrasp(
 
     ``r_init``, ``r_goal`` = [x, y, theta] of the finger relative to the object, in the
     object's body frame [m, m, rad]. Returns a :class:`DynamicRegraspPlan`; a failed or
-    infeasible solve returns ``success=False`` with the reason and the residual of every
-    named constraint (never a half-valid plan). Bad input raises ``ValueError``.
+    infeasible solve returns ``success=False`` with the reason (the best utilisation
+    found and the binding constraints) and the residual of every named constraint (never
+    a half-valid plan). Bad input raises ``ValueError`` before any solve.
     With ``validate`` the plan is forward-simulated by the analytic pinch simulator
     (:func:`planning.validation.validate_plan`) and an invalid plan is a failure.
+    The result records the evaluation count, the starts tried and the seconds of each
+    stage (``stage_times``: guess_scoring, solve_start<k>, robust_solve, validation,
+    refine).
     """
     params = PinchGraspParams() if params is None else params
     arm = Arm3R() if arm is None else arm
     config = PlannerConfig() if config is None else config
     problem = RegraspProblem(r_init, r_goal, params=params, arm=arm, config=config)
-    x, ok, status, evaluations, elapsed = solve_program(problem)
+    stats = {"stage_times": {}}
+    x, ok, status, evaluations, elapsed = solve_program(problem, stats=stats)
     z = x[:15]
     utilisation = float(x[15])
     res = residuals(problem, z)
@@ -846,16 +985,31 @@ def plan_dynamic_regrasp(
         solver=config.solver, solver_status=status, solve_time=elapsed,
         constraint_residuals=res, decision_variables=z,
     )
+
+    def record(plan):
+        plan.evaluations = stats.get("evaluations", 0)
+        plan.starts_tried = stats.get("starts_tried", 0)
+        plan.stage_times = dict(stats["stage_times"])
+        return plan
+
     if failed or not np.all(np.isfinite(z)):
         reason = f"{config.solver} did not find a feasible plan ({status}): " + "; ".join(failed)
         if utilisation > config.limit_scale:
             reason += (f"; the best motion found needs {utilisation:.2f} x the Table 4.1 joint "
                        f"velocity/acceleration limits (allowed {config.limit_scale:g})")
-        return DynamicRegraspPlan(
+        binding = binding_constraints(problem, x)
+        if binding:
+            reason += "; binding there: " + ", ".join(binding)
+        if stats.get("gave_up"):
+            reason += "; " + stats["gave_up"]
+        return record(DynamicRegraspPlan(
             success=False, reason=reason, phase_times=np.zeros(3), q_object=None, q_hand=None,
             r_f_B=None, joint_q=None, **base,
-        )
+        ))
+    t0 = time.perf_counter()
     xr, status_r, evaluations_r, elapsed_r = robustify(problem, x)
+    stats["stage_times"]["robust_solve"] = time.perf_counter() - t0
+    stats["evaluations"] += evaluations_r
     elapsed += elapsed_r
     evaluations += evaluations_r
     margin = config.slip_margin
@@ -873,7 +1027,9 @@ def plan_dynamic_regrasp(
     if validate:
         from planning.validation import validate_plan
 
+        t0 = time.perf_counter()
         plan.validation = validate_plan(plan, problem=problem)
+        stats["stage_times"]["validation"] = time.perf_counter() - t0
         if not plan.validation.valid and refine:
             # Constraints hold at the samples but not everywhere: re-solve once with twice
             # the samples, starting from this solution.
@@ -881,23 +1037,35 @@ def plan_dynamic_regrasp(
                 config, n_stick_samples=2 * config.n_stick_samples,
                 n_slide_nodes=2 * config.n_slide_nodes,
             )
-            return _refined(problem, finer, z, elapsed, knot_dt, base, plan.validation)
+            t0 = time.perf_counter()
+            out = _refined(problem, finer, z, elapsed, knot_dt, base, plan.validation, stats)
+            stats["stage_times"]["refine"] = time.perf_counter() - t0
+            return record(out)
         if not plan.validation.valid:
-            return DynamicRegraspPlan(
+            return record(DynamicRegraspPlan(
                 success=False,
                 reason="plan failed validation: " + "; ".join(plan.validation.failures),
                 phase_times=np.zeros(3), q_object=None, q_hand=None, r_f_B=None, joint_q=None,
                 validation=plan.validation, **base,
-            )
-    return plan
+            ))
+    return record(plan)
 
 
-def _refined(problem, config, z, elapsed, knot_dt, base, first_validation):
+def binding_constraints(problem: RegraspProblem, x: np.ndarray, *, tol: float = 1e-3) -> list:
+    """Names of the constraints active or violated at x = [z, s(, m)] (margin <= tol in
+    constraint units, rate limits at the utilisation s found): what limits the plan."""
+    if not np.all(np.isfinite(x[:16])):
+        return []
+    values = problem.constraints(np.asarray(x[:16], float))
+    return [name for name in CONSTRAINT_NAMES if float(np.min(values[name])) <= tol]
+
+
+def _refined(problem, config, z, elapsed, knot_dt, base, first_validation, stats):
     from planning.validation import validate_plan
 
     finer = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
                            arm=problem.arm, config=config)
-    x, ok, status, evaluations, more = solve_program(finer, guess=z)
+    x, ok, status, evaluations, more = solve_program(finer, guess=z, stats=stats)
     elapsed += more
     z = x[:15]
     res = residuals(finer, z)
@@ -906,7 +1074,8 @@ def _refined(problem, config, z, elapsed, knot_dt, base, first_validation):
     feasible = all(v <= config.feasibility_tolerance for k, v in res.items()
                    if k not in ("utilisation", "slip_margin"))
     if feasible:
-        xr, _, _, more = robustify(finer, x)
+        xr, _, evaluations_r, more = robustify(finer, x)
+        stats["evaluations"] += evaluations_r
         elapsed += more
         if xr is not None:
             z = xr[:15]
