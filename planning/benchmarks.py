@@ -4,16 +4,25 @@
   -0.022 m, 164 deg] -> [0, 0, 180 deg]) planned with SNOPT, several repeats, against
   the same program solved by ``scipy.optimize.minimize(method="SLSQP")``
   (``PlannerConfig(solver="slsqp")``, the Python counterpart of the thesis' fmincon SQP)
-  in the same run, alternating. Target: median <= 0.3 s.
+  in the same run, alternating. Targets (issue 11): median <= 0.3 s, >= 5x SLSQP.
+* ``planner.feasible``: 50 feasible-by-construction problems
+  (:func:`planning.feasible_problems.cached_feasible_problems`, seed 0: each reached by
+  a simulated arm motion within 0.8 x Table 4.1), SNOPT; SLSQP on the first 5 as the
+  same-run baseline. Targets: success >= 95 %, median <= 1 s, p95 <= 3 s. Failures
+  here are the planner's, and failures by the give-up rule are its false rejections.
 * ``planner.random20``: the 20 seeded problems of ``random_problems(20, seed=0)``, each
-  planned once with SNOPT and once with SLSQP: median and p95 planning time and the
-  number of validated plans per solver. Target: median <= 0.3 s with SNOPT.
+  planned once with SNOPT and once with SLSQP: successes and failures timed apart
+  (target: failures decided in <= 2 s at p95).
+* ``planner.replans``: 10 small corrections like the iterative loop's last replans
+  (Sec. 4.7.2): r_init within +-1.5 mm and +-1.5 deg of the thesis goal. Target p95 <= 2 s.
 
 "Planning time" is the planner's own ``plan.solve_time``: heuristic initial guess, NLP
-solve (all multi-starts) and, when validation asked for it, the refined re-solve. The
-wall time of the whole call (plus building the trajectories and validating them by
-forward simulation) is reported in ``extra``. Every call validates its plan, so the
-success counts are of validated plans. ``--quick`` uses 3 repeats and 5 problems.
+solves (all starts, the robust solve) and, when validation asked for it, the refined
+re-solve. The wall time of the whole call (plus building and validating the plan by
+forward simulation) and the process CPU time are reported in ``extra`` (the CPU time is
+less sensitive to other load on the machine); so are evaluations, starts and the
+median seconds of each stage. Every call validates its plan, so success counts are of
+validated plans. ``--quick`` uses 3 repeats and 5 problems per set.
 """
 
 from __future__ import annotations
@@ -24,41 +33,79 @@ import time
 import numpy as np
 
 from drake_slide import bench
-from planning.problems import THESIS_GOAL, THESIS_INIT, random_problems
+from planning.problems import THESIS_GOAL, THESIS_INIT, random_grasp, random_problems
 from planning.regrasp_program import PlannerConfig, plan_dynamic_regrasp
 
 __all__ = ["timed_plan"]
 
-# Issue 3: median planning time <= 0.3 s with SNOPT.
+# Issue 11 targets.
 PLANNING_TIME_TARGET = 0.3
+FEASIBLE_MEDIAN_TARGET = 1.0
+DECISION_P95_TARGET = 2.0
 
 
-def timed_plan(r_init, r_goal, *, solver: str) -> tuple[object, float]:
-    """Plan (with validation) and return (plan, wall seconds of the whole call)."""
-    start = time.perf_counter()
+def timed_plan(r_init, r_goal, *, solver: str) -> tuple[object, float, float]:
+    """Plan (with validation); return (plan, wall seconds, CPU seconds of the call)."""
+    start, cpu = time.perf_counter(), time.process_time()
     plan = plan_dynamic_regrasp(r_init, r_goal, config=PlannerConfig(solver=solver))
-    return plan, time.perf_counter() - start
+    return plan, time.perf_counter() - start, time.process_time() - cpu
 
 
 def _percentiles(values) -> tuple[float, float, float]:
     values = np.asarray(values, float)
+    if values.size == 0:
+        return math.nan, math.nan, math.nan
     return (float(np.median(values)), float(np.percentile(values, 25)),
             float(np.percentile(values, 75)))
 
 
-def _p95(values) -> float:
-    return float(np.percentile(np.asarray(values, float), 95))
+def _p95(values) -> float | None:
+    values = np.asarray(values, float)
+    return round(float(np.percentile(values, 95)), 3) if values.size else None
 
 
-def _result(*, name, description, ours, theirs, repeats, extra) -> bench.BenchResult:
+def _median(values) -> float | None:
+    values = np.asarray(values, float)
+    return round(float(np.median(values)), 3) if values.size else None
+
+
+def _effort(runs) -> dict:
+    """Evaluations, starts and median stage seconds over (plan, wall, cpu) runs."""
+    plans = [p for p, _, _ in runs]
+    stages = sorted({k for p in plans for k in p.stage_times})
+    return {
+        "evaluations per plan, median [p95]": [_median([p.evaluations for p in plans]),
+                                               _p95([p.evaluations for p in plans])],
+        "starts tried, median [max]": [_median([p.starts_tried for p in plans]),
+                                       int(max(p.starts_tried for p in plans))],
+        "median stage seconds (over the plans that ran the stage)": {
+            k: _median([p.stage_times[k] for p in plans if k in p.stage_times])
+            for k in stages},
+    }
+
+
+def _result(*, name, description, ours, theirs, repeats, extra, limit) -> bench.BenchResult:
     median, p25, p75 = _percentiles(ours)
     b_median, b_p25, b_p75 = _percentiles(theirs)
     return bench.BenchResult(
         name=name, description=description, unit="s", median=median, p25=p25, p75=p75,
         baseline_name="same program, scipy.optimize.minimize(method='SLSQP')",
         baseline_median=b_median, baseline_p25=b_p25, baseline_p75=b_p75,
-        limit=PLANNING_TIME_TARGET, repeats=repeats, extra=extra,
+        limit=limit, repeats=repeats, extra=extra,
     )
+
+
+def _split(runs) -> dict:
+    """Successes and failures timed apart (planning time, wall, CPU)."""
+    out = {}
+    for label, keep in (("successes", True), ("failures", False)):
+        sel = [(p, w, c) for p, w, c in runs if p.success == keep]
+        out[f"{label}: count, median / p95 solve_time [s]"] = [
+            len(sel), _median([p.solve_time for p, _, _ in sel]),
+            _p95([p.solve_time for p, _, _ in sel])]
+        out[f"{label}: median / p95 CPU [s]"] = [_median([c for _, _, c in sel]),
+                                                 _p95([c for _, _, c in sel])]
+    return out
 
 
 @bench.register("planner.one_shot",
@@ -78,16 +125,59 @@ def bench_one_shot(quick: bool) -> bench.BenchResult:
         "thesis T1/T2/T3 [s]": [0.64, 0.29, 1.33],
         "utilisation of Table 4.1 (SNOPT)": round(
             float(plan.constraint_residuals.get("utilisation", math.nan)), 3),
-        "validated plans (SNOPT, SLSQP)": [sum(p.success for p, _ in runs[s]) for s in runs],
+        "validated plans (SNOPT, SLSQP)": [sum(p.success for p, _, _ in runs[s]) for s in runs],
         "wall time with validation, median [s] (SNOPT, SLSQP)": [
-            round(float(np.median([w for _, w in runs[s]])), 3) for s in runs],
+            _median([w for _, w, _ in runs[s]]) for s in runs],
+        "CPU time with validation, median [s] (SNOPT, SLSQP)": [
+            _median([c for _, _, c in runs[s]]) for s in runs],
+        "CPU ratio SLSQP / SNOPT": round(
+            float(np.median([c for _, _, c in runs["slsqp"]])
+                  / np.median([c for _, _, c in runs["snopt"]])), 2),
+        "SNOPT effort": _effort(runs["snopt"]),
+        "SLSQP evaluations per plan": _median([p.evaluations for p, _, _ in runs["slsqp"]]),
     }
     return _result(
         name="planner.one_shot",
-        description="plan the thesis one-shot regrasp (solve_time: guess + SNOPT solve)",
-        ours=[p.solve_time for p, _ in runs["snopt"]],
-        theirs=[p.solve_time for p, _ in runs["slsqp"]],
-        repeats=repeats, extra=extra,
+        description="plan the thesis one-shot regrasp (solve_time: guess + SNOPT solves)",
+        ours=[p.solve_time for p, _, _ in runs["snopt"]],
+        theirs=[p.solve_time for p, _, _ in runs["slsqp"]],
+        repeats=repeats, extra=extra, limit=PLANNING_TIME_TARGET,
+    )
+
+
+@bench.register("planner.feasible",
+                "50 feasible-by-construction regrasps (planning.feasible_problems), SNOPT")
+def bench_feasible(quick: bool) -> bench.BenchResult:
+    from planning.feasible_problems import cached_feasible_problems
+
+    problems = cached_feasible_problems(50, seed=0)
+    problems = problems[:5] if quick else problems
+    runs = [timed_plan(p.r_init, p.r_goal, solver="snopt") for p in problems]
+    baseline = [timed_plan(p.r_init, p.r_goal, solver="slsqp") for p in problems[:5]]
+    successes = sum(p.success for p, _, _ in runs)
+    failed = [(i, p) for i, (p, _, _) in enumerate(runs) if not p.success]
+    sizes = np.array([p.size for p in problems])
+    extra = {
+        "problems": len(problems),
+        "success rate (target >= 0.95)": round(successes / len(problems), 3),
+        "p95 solve_time [s] (target <= 3)": _p95([p.solve_time for p, _, _ in runs]),
+        **_split(runs),
+        **_effort(runs),
+        "false rejections by the give-up rule": sum("gave up" in p.reason for _, p in failed),
+        "failed problems (index: reason)": {i: p.reason[:160] for i, p in failed},
+        "regrasp sizes: translation mm [min, median, max]": [
+            round(float(v) * 1e3, 1) for v in np.percentile(sizes[:, 0], [0, 50, 100])],
+        "regrasp sizes: rotation deg [min, median, max]": [
+            round(math.degrees(float(v)), 1) for v in np.percentile(sizes[:, 1], [0, 50, 100])],
+        "SLSQP on the first 5: validated, median solve_time [s]": [
+            sum(p.success for p, _, _ in baseline),
+            _median([p.solve_time for p, _, _ in baseline])],
+    }
+    return _result(
+        name="planner.feasible",
+        description=f"plan {len(problems)} feasible-by-construction regrasps (solve_time)",
+        ours=[p.solve_time for p, _, _ in runs], theirs=[p.solve_time for p, _, _ in baseline],
+        repeats=1, extra=extra, limit=FEASIBLE_MEDIAN_TARGET,
     )
 
 
@@ -100,23 +190,57 @@ def bench_random20(quick: bool) -> bench.BenchResult:
     for r_init, r_goal in problems:
         for solver in runs:
             runs[solver].append(timed_plan(r_init, r_goal, solver=solver))
-    times = {s: [p.solve_time for p, _ in runs[s]] for s in runs}
-    successes = {s: sum(p.success for p, _ in runs[s]) for s in runs}
-    over_limit = sum(
-        (not p.success) and "needs" in p.reason for p, _ in runs["snopt"])
+    times = {s: [p.solve_time for p, _, _ in runs[s]] for s in runs}
+    successes = {s: sum(p.success for p, _, _ in runs[s]) for s in runs}
     extra = {
         "problems": count,
-        "p95 [s] (SNOPT, SLSQP)": [round(_p95(times[s]), 3) for s in runs],
+        "p95 [s] (SNOPT, SLSQP)": [_p95(times[s]) for s in runs],
         "validated plans (SNOPT, SLSQP)": [successes["snopt"], successes["slsqp"]],
-        "SNOPT failures whose best motion exceeds the rate limits": over_limit,
-        "median of successful solves [s] (SNOPT, SLSQP)": [
-            round(float(np.median([p.solve_time for p, _ in runs[s] if p.success])), 3)
-            if successes[s] else None for s in runs],
-        "wall time with validation, median [s] (SNOPT, SLSQP)": [
-            round(float(np.median([w for _, w in runs[s]])), 3) for s in runs],
+        **{"SNOPT " + k: v for k, v in _split(runs["snopt"]).items()},
+        **{"SLSQP " + k: v for k, v in _split(runs["slsqp"]).items()},
+        "SNOPT failures (index: reason)": {
+            i: p.reason[:200] for i, (p, _, _) in enumerate(runs["snopt"]) if not p.success},
+        **{"SNOPT " + k: v for k, v in _effort(runs["snopt"]).items()},
     }
     return _result(
         name="planner.random20",
         description=f"plan {count} seeded random regrasps to [0, 0, 180 deg] (solve_time)",
+        ours=times["snopt"], theirs=times["slsqp"], repeats=1, extra=extra, limit=None,
+    )
+
+
+def replan_problems(count: int, *, seed: int = 0) -> list:
+    """Small corrections like the iterative loop's last replans: r_init within +-1.5 mm
+    and +-1.5 deg of the thesis goal (seeded)."""
+    from drake_slide.params import PinchGraspParams
+
+    rng = np.random.default_rng(seed)
+    params = PinchGraspParams()
+    return [(random_grasp(rng, params, position_spread=1.5e-3, angle_spread_deg=1.5),
+             THESIS_GOAL.copy()) for _ in range(count)]
+
+
+@bench.register("planner.replans",
+                "10 small corrections (+-1.5 mm, +-1.5 deg from the thesis goal), SNOPT")
+def bench_replans(quick: bool) -> bench.BenchResult:
+    problems = replan_problems(5 if quick else 10, seed=0)
+    runs = {"snopt": [], "slsqp": []}
+    for r_init, r_goal in problems:
+        for solver in runs:
+            runs[solver].append(timed_plan(r_init, r_goal, solver=solver))
+    times = {s: [p.solve_time for p, _, _ in runs[s]] for s in runs}
+    extra = {
+        "problems": len(problems),
+        "p95 solve_time [s] (SNOPT, SLSQP) (target <= 2)": [_p95(times[s]) for s in runs],
+        "validated plans (SNOPT, SLSQP)": [sum(p.success for p, _, _ in runs[s]) for s in runs],
+        **{"SNOPT " + k: v for k, v in _split(runs["snopt"]).items()},
+        **{"SNOPT " + k: v for k, v in _effort(runs["snopt"]).items()},
+        "SNOPT failures (index: reason)": {
+            i: p.reason[:200] for i, (p, _, _) in enumerate(runs["snopt"]) if not p.success},
+    }
+    return _result(
+        name="planner.replans",
+        description=f"plan {len(problems)} small corrections (solve_time)",
         ours=times["snopt"], theirs=times["slsqp"], repeats=1, extra=extra,
+        limit=DECISION_P95_TARGET,
     )

@@ -114,6 +114,11 @@ class PlannerConfig:
     guess_spin_centre: tuple = (0.7, 0.0)
     guess_spin_acceleration: float = 60.0
     guess_stick_fraction: float = 0.7
+    # Sliding durations of the push (no spin) candidates for short slides [s]; empty
+    # disables them.
+    guess_push_slide_times: tuple = (0.04, 0.08)
+    # Regrasps smaller than this [m, rad] start from the push candidates first.
+    push_first_below: tuple = (3e-3, math.radians(3.0))
     # Solve from up to this many best-scored guesses until one is within the limits.
     max_starts: int = 3
     # Relative poses closer than this are "already there" [m, rad].
@@ -125,7 +130,7 @@ class PlannerConfig:
     give_up_utilisation: float = 1.3
     # Major iterations per start, and SNOPT's optimality tolerance (a feasible plan
     # within the limits is what matters, not the exact minimum of s).
-    max_iterations: int = 300
+    max_iterations: int = 50
     optimality_tolerance: float = 1e-4
     # Fraction of the Table 4.1 velocity/acceleration limits a plan may use is
     # ``limit_scale`` (above); constraint tolerance used to declare success (in constraint units).
@@ -312,6 +317,32 @@ class RegraspProblem:
         self.wz1 = self.S @ self.w_body[:, 2] / inertia  # int theta_ddot d tau (per T2)
         self.wz2 = self.S @ self.wz1
         self.g_over_m = params.gravity_wrench[:2] / params.object_mass
+        self._check_reach()
+
+    def _check_reach(self):
+        """Refuse, before any solve, a rotation the arm's joint rates cannot drive.
+
+        The hand turns at theta_f_dot = q1_dot + q4_dot + q6_dot (planar 3R), so
+        |theta_f_dot| <= W = limit_scale (v1 + v4 + v6) (Table 4.1). Mid-slide
+        (tau = 1/2) theta_f_dot = omega_1 + T2 A + 1.5 dtheta / T2 with omega_1 the rate
+        at T1 (|omega_1| <= W, the grasp is stuck there), A = int_0^1/2 theta_o_ddot d tau
+        / T2 the known friction spin of the object (Eq. 4.13 in body axes) and 1.5 dtheta /
+        T2 the peak relative rate of sigma. When A and dtheta have the same sign, the
+        last two terms add to at least 2 sqrt(1.5 A dtheta) for every T2, so
+        1.5 A dtheta <= W^2 is necessary.
+        """
+        lim = self.arm.limits
+        rate = self.config.limit_scale * float(np.sum(np.minimum(lim.velocity_max,
+                                                                 -lim.velocity_min)))
+        spin = float(np.interp(0.5, self.tau, self.wz1))
+        need = 1.5 * spin * float(self.delta[2])
+        if need > rate * rate:
+            raise ValueError(
+                f"r_goal - r_init rotates by {math.degrees(self.delta[2]):.1f} deg: mid-slide "
+                f"the hand must turn at >= {2 * math.sqrt(need):.2f} rad/s more than at T1, "
+                f"beyond twice the joint_velocity limit of the hand's rotation (joints 1 + 4 + "
+                f"6: {self.config.limit_scale:g} x {rate / self.config.limit_scale:g} rad/s)"
+            )
 
     def _check_grasp(self, name, r):
         gamma = float(np.hypot(r[0], r[1]))
@@ -568,10 +599,39 @@ class RegraspProblem:
         times = np.clip([t1, t2, t3], cfg.min_phase_time, cfg.max_phase_time)
         return np.concatenate([times, q0, q1, v1, q_end])
 
-    def candidate_guesses(self) -> list:
-        """Spin-template candidates over rate, slide time and phase (see initial_guess)."""
+    def push_guess(self, *, t2: float, theta1: float, centre) -> np.ndarray:
+        """A candidate without spin for short slides (small corrections): the object's
+        velocity turns from -a T2 / 2 to +a T2 / 2 under the friction acceleration a
+        (Eq. 4.13 in body axes at mid-slide, held in world axes at angle theta1), so it
+        moves little; the sticking phases speed up from and slow down to rest within
+        guess_stick_fraction of the friction capacity."""
         cfg = self.config
-        out = []
+        p = self.params
+        w_mid = self.w_body[len(self.tau) // 2]
+        c, s = math.cos(theta1), math.sin(theta1)
+        a = np.array([c * w_mid[0] - s * w_mid[1], s * w_mid[0] + c * w_mid[1]]) / p.object_mass
+        alpha = w_mid[2] / p.object_inertia
+        v1 = np.array([-0.5 * a[0] * t2, -0.5 * a[1] * t2, -0.5 * alpha * t2])
+        v2 = -v1
+        q1 = np.array([centre[0], centre[1], theta1])
+        q2 = q1 + v1 * t2 + 0.5 * np.array([a[0], a[1], alpha]) * t2 * t2
+        a_stick = cfg.guess_stick_fraction * self.pinch.max_friction_force / p.object_mass
+        alpha_stick = cfg.guess_stick_fraction * cfg.guess_spin_acceleration
+        t1 = max(1.5 * abs(v1[2]) / alpha_stick, 1.5 * float(np.hypot(v1[0], v1[1])) / a_stick,
+                 4 * cfg.min_phase_time)
+        t3 = t1
+        q0 = q1 - 0.5 * v1 * t1
+        q_end = q2 + 0.5 * v2 * t3
+        times = np.clip([t1, t2, t3], cfg.min_phase_time, cfg.max_phase_time)
+        return np.concatenate([times, q0, q1, v1, q_end])
+
+    def candidate_guesses(self) -> list:
+        """Spin-template candidates over rate, slide time and phase, and push candidates
+        over guess_push_slide_times and phase (see initial_guess)."""
+        cfg = self.config
+        out = [self.push_guess(t2=t2, theta1=theta1, centre=cfg.guess_spin_centre)
+               for t2 in cfg.guess_push_slide_times
+               for theta1 in np.linspace(0.0, 2 * math.pi, 4, endpoint=False)]
         for omega in cfg.guess_spin_rates:
             for sign in (1.0, -1.0):
                 for t2 in cfg.guess_slide_times:
@@ -608,19 +668,31 @@ class RegraspProblem:
         guess_spin_acceleration (angular), like the 1-DOF template's first and last
         phases (Sec. 4.1.3). Candidates over guess_spin_rates (both senses),
         guess_slide_times and four spin phases are scored by constraint violation plus
-        rate-limit utilisation; the best (or the ``count`` best) are returned.
+        rate-limit utilisation. A short slide needs no spin: the push candidates
+        (:meth:`push_guess`) hold the friction acceleration in one direction for
+        guess_push_slide_times. The starts alternate between the best of each family,
+        push first for regrasps smaller than ``push_first_below``, spin first otherwise.
         """
-        scored = []
-        for z in self.candidate_guesses():
+        cfg = self.config
+        n_push = len(cfg.guess_push_slide_times) * 4
+        families = ([], [])  # (push, spin)
+        for k, z in enumerate(self.candidate_guesses()):
             score = self.violation(z)
             if np.isfinite(score):
-                scored.append((score, z))
-        scored.sort(key=lambda item: item[0])
-        if not scored:
+                families[0 if k < n_push else 1].append((score, k, z))
+        for family in families:
+            family.sort(key=lambda item: item[:2])
+        small = (math.hypot(self.delta[0], self.delta[1]) < cfg.push_first_below[0]
+                 and abs(self.delta[2]) < cfg.push_first_below[1])
+        first, second = families if small else families[::-1]
+        order = []
+        for i in range(max(len(first), len(second))):
+            order += [item for item in (first[i:i + 1] + second[i:i + 1])]
+        if not order:
             raise ValueError("no heuristic initial guess has finite constraint values")
         if count == 1:
-            return scored[0][1]
-        return [z for _, z in scored[:count]]
+            return order[0][2]
+        return [z for _, _, z in order[:count]]
 
 
 def _val(x):
