@@ -1,0 +1,145 @@
+"""Issue 11: the planner's batched gauge, compact program rows, effort record, give-up
+rule and pre-solve reach check, and the feasible-by-construction problem generator."""
+
+import numpy as np
+import pytest
+
+from drake_slide.dual import seed
+from drake_slide.params import ArmLimits, PinchGraspParams
+from drake_slide.pinch import PinchGrasp
+from planning.arm3r import Arm3R
+from planning.feasible_problems import _profile, arm_motion
+from planning.gauge_batch import GaugeRows
+from planning.problems import THESIS_GOAL, THESIS_INIT
+from planning.regrasp_program import (
+    CONSTRAINT_NAMES,
+    PlannerConfig,
+    RegraspProblem,
+    plan_dynamic_regrasp,
+)
+
+# Newton to 1e-12 relative decrement on both sides: equal to rounding.
+GAUGE_ATOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def thesis_problem():
+    return RegraspProblem(THESIS_INIT, THESIS_GOAL, params=PinchGraspParams(), arm=Arm3R(),
+                          config=PlannerConfig())
+
+
+@pytest.fixture(scope="module")
+def thesis_plan():
+    return plan_dynamic_regrasp(THESIS_INIT, THESIS_GOAL)
+
+
+def test_batched_gauge_equals_one_surface_at_a_time():
+    rng = np.random.default_rng(3)
+    pinch = PinchGrasp(PinchGraspParams())
+    surfaces = [pinch.grasp_limit_surface(rng.uniform(-0.02, 0.02, 2)) for _ in range(5)]
+    index = rng.integers(0, 5, 40)
+    f = rng.normal(0.0, 1.0, (40, 3)) * [0.5, 0.5, 0.01]
+    f[7] = 0.0  # a zero wrench has gauge 0
+    gauge, normal = GaugeRows(surfaces, index).solve(f)
+    for k, i in enumerate(index):
+        ref = surfaces[i].solve_gauge(f[k:k + 1])
+        np.testing.assert_allclose(gauge[k], ref.gauge[0], atol=GAUGE_ATOL, rtol=0,
+                                   err_msg=f"gauge of row {k} (surface {i})")
+        np.testing.assert_allclose(normal[k], ref.normal[0], atol=1e-9, rtol=1e-9,
+                                   err_msg=f"normal of row {k} (surface {i})")
+
+
+def _row_violation(value, lower, upper) -> float:
+    v = value.val
+    return float(max(np.max(lower - v, initial=-np.inf), np.max(v - upper, initial=-np.inf)))
+
+
+@pytest.mark.parametrize("shift", [0.0, 0.3, -0.3, 1.0])
+def test_program_rows_describe_the_same_sets_as_the_constraints(thesis_plan, thesis_problem,
+                                                                shift):
+    rng = np.random.default_rng(int(10 * shift) + 5)
+    z = np.asarray(thesis_plan.decision_variables, float).copy()
+    z[3:] += shift * rng.normal(0.0, 0.05, 12)
+    x = np.concatenate([z, [0.9]])
+    rows = thesis_problem.program_rows(seed(x))
+    margins = thesis_problem.constraints(x)
+    for name in CONSTRAINT_NAMES:
+        inside_rows = _row_violation(*rows[name]) <= 0.0
+        inside_margins = float(np.min(margins[name])) >= 0.0
+        assert inside_rows == inside_margins, (name, shift)
+
+
+def test_program_row_jacobians_match_finite_differences(thesis_plan, thesis_problem):
+    x = np.concatenate([thesis_plan.decision_variables, [0.8]])
+    rows = thesis_problem.program_rows(seed(x))
+    for name in ("workspace", "joint_position", "joint_velocity"):
+        fd = np.zeros_like(rows[name][0].grad)
+        for i in range(x.size):
+            h = 1e-6 * max(1.0, abs(x[i]))
+            e = np.zeros_like(x)
+            e[i] = h
+            fd[:, i] = (thesis_problem.program_rows(seed(x + e))[name][0].val
+                        - thesis_problem.program_rows(seed(x - e))[name][0].val) / (2 * h)
+        scale = max(1.0, float(np.max(np.abs(fd))))
+        np.testing.assert_allclose(rows[name][0].grad, fd, atol=1e-5 * scale, rtol=0,
+                                   err_msg=f"d {name} rows / d [z, s]")
+
+
+def test_plan_records_its_effort(thesis_plan):
+    plan = thesis_plan
+    assert plan.success, plan.reason
+    assert plan.evaluations > 0 and plan.starts_tried >= 1
+    assert {"guess_scoring", "solve_start1", "robust_solve", "validation"} <= set(
+        plan.stage_times), plan.stage_times
+    solve_stages = sum(v for k, v in plan.stage_times.items() if k != "validation")
+    assert solve_stages <= plan.solve_time * 1.05 + 0.05, (plan.stage_times, plan.solve_time)
+    assert f"({plan.evaluations} evaluations)" in plan.reason
+
+
+def test_hopeless_problem_gives_up_after_one_start_with_binding_constraints():
+    plan = plan_dynamic_regrasp(THESIS_INIT, THESIS_GOAL,
+                                arm=Arm3R(limits=ArmLimits().scaled(0.05)))
+    assert not plan.success
+    assert plan.starts_tried == 1, plan.reason
+    assert "gave up after start 1" in plan.reason
+    assert "binding there:" in plan.reason
+    assert plan.evaluations > 0 and "solve_start1" in plan.stage_times
+
+
+def test_rotation_beyond_the_hands_rate_is_refused_before_any_solve():
+    slow = ArmLimits(velocity_min=np.array([-0.1, -0.2, -1.0]),
+                     velocity_max=np.array([0.1, 0.2, 1.0]))
+    with pytest.raises(ValueError, match="joint_velocity limit of the hand's rotation"):
+        RegraspProblem(THESIS_INIT, THESIS_GOAL, params=PinchGraspParams(),
+                       arm=Arm3R(limits=slow), config=PlannerConfig())
+
+
+def test_generator_motion_is_rest_to_rest_and_smooth():
+    rng = np.random.default_rng(0)
+    dq, coeffs = rng.normal(0, 1, 3), rng.normal(0, 0.3, (2, 3))
+    tau = np.linspace(0.0, 1.0, 2001)
+    q, qd, qdd = _profile(tau, dq, coeffs, warp=0.7)
+    np.testing.assert_allclose(q[[0, -1]], [np.zeros(3), dq], atol=1e-12,
+                               err_msg="ends at 0 and dq")
+    np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-12, err_msg="rest at both ends")
+    np.testing.assert_allclose(qdd[[0, -1]], 0.0, atol=1e-12, err_msg="no jerk-step at ends")
+    h = tau[1] - tau[0]
+    np.testing.assert_allclose(np.gradient(q, h, axis=0)[1:-1], qd[1:-1], atol=1e-4,
+                               err_msg="d q / d tau")
+    np.testing.assert_allclose(np.gradient(qd, h, axis=0)[1:-1], qdd[1:-1], atol=1e-3,
+                               err_msg="d qd / d tau")
+
+
+def test_generator_hand_motion_maps_back_to_its_joint_trajectory():
+    arm = Arm3R()
+    q0, dq = np.array([0.3, 1.5, 0.2]), np.array([0.4, -0.5, 0.8])
+    coeffs = np.array([[0.05, -0.1, 0.2]])
+    duration = 0.9
+    t = np.linspace(0.0, duration, 101)
+    pose, pose_d, pose_dd = arm_motion(arm, duration, q0, dq, coeffs, 0.4).evaluate_inside(t)
+    joints = arm.joint_motion(pose, pose_d, pose_dd)
+    q, qd, qdd = _profile(t / duration, dq, coeffs, 0.4)
+    np.testing.assert_allclose(joints.q, q0 + q, atol=1e-9, err_msg="IK of the hand pose")
+    np.testing.assert_allclose(joints.qd, qd / duration, atol=1e-8, err_msg="joint rates")
+    np.testing.assert_allclose(joints.qdd, qdd / duration**2, atol=1e-6,
+                               err_msg="joint accelerations")
