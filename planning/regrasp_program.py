@@ -124,13 +124,14 @@ class PlannerConfig:
     # Relative poses closer than this are "already there" [m, rad].
     min_regrasp: tuple = (2e-4, math.radians(0.05))
     # A start that ends without a plan but needing more than this times limit_scale of
-    # the rate limits ends the search (the next starts are not tried); validated on the
-    # feasible-by-construction problems (planning.feasible_problems), see the benchmark
-    # planner.feasible. math.inf disables it.
-    give_up_utilisation: float = 1.3
+    # the rate limits ends the search (the next starts are not tried). Off by default:
+    # measured on the first 12 feasible-by-construction problems with 50 major
+    # iterations per start and 1.3 here, 8 of 12 were rejected although feasible (two of
+    # them re-solved with 300 iterations in 686 and 975 evaluations).
+    give_up_utilisation: float = math.inf
     # Major iterations per start, and SNOPT's optimality tolerance (a feasible plan
     # within the limits is what matters, not the exact minimum of s).
-    max_iterations: int = 50
+    max_iterations: int = 300
     optimality_tolerance: float = 1e-4
     # Fraction of the Table 4.1 velocity/acceleration limits a plan may use is
     # ``limit_scale`` (above); constraint tolerance used to declare success (in constraint units).

@@ -98,7 +98,8 @@ def test_plan_records_its_effort(thesis_plan):
 
 def test_hopeless_problem_gives_up_after_one_start_with_binding_constraints():
     plan = plan_dynamic_regrasp(THESIS_INIT, THESIS_GOAL,
-                                arm=Arm3R(limits=ArmLimits().scaled(0.05)))
+                                arm=Arm3R(limits=ArmLimits().scaled(0.05)),
+                                config=PlannerConfig(give_up_utilisation=1.3))
     assert not plan.success
     assert plan.starts_tried == 1, plan.reason
     assert "gave up after start 1" in plan.reason
