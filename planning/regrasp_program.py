@@ -123,12 +123,13 @@ class PlannerConfig:
     max_starts: int = 3
     # Relative poses closer than this are "already there" [m, rad].
     min_regrasp: tuple = (2e-4, math.radians(0.05))
-    # A start that ends without a plan but needing more than this times limit_scale of
-    # the rate limits ends the search (the next starts are not tried). Off by default:
-    # measured on the first 12 feasible-by-construction problems with 50 major
-    # iterations per start and 1.3 here, 8 of 12 were rejected although feasible (two of
-    # them re-solved with 300 iterations in 686 and 975 evaluations).
-    give_up_utilisation: float = math.inf
+    # A start whose solve *converged* (a local minimum of the utilisation, not an
+    # iteration limit) to a motion needing more than this times limit_scale of the rate
+    # limits ends the search (the next starts are not tried). math.inf disables it.
+    # Measured: applied to every start that merely ended there (50 major iterations per
+    # start), it rejected 8 of the first 12 feasible-by-construction problems; the
+    # converged-only rule rejected none of the first 10 (9 were solved at start 1).
+    give_up_utilisation: float = 1.3
     # Major iterations per start, and SNOPT's optimality tolerance (a feasible plan
     # within the limits is what matters, not the exact minimum of s).
     max_iterations: int = 300
@@ -954,9 +955,9 @@ def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None,
     Without ``guess`` it starts from the best-scored heuristic guess and, while the
     result is not within the limits, from the next ones (up to ``max_starts``),
     keeping the best (lowest utilisation among feasible, else lowest violation).
-    It gives up early (``PlannerConfig.give_up_utilisation``) when a start ends needing
-    far more than the limits allow. ``stats`` (a dict) receives the evaluation count,
-    the starts tried and the seconds of each stage.
+    It gives up early (``PlannerConfig.give_up_utilisation``) when a start converges to
+    a motion needing far more than the limits allow. ``stats`` (a dict) receives the
+    evaluation count, the starts tried and the seconds of each stage.
     """
     start = time.perf_counter()
     stats = {} if stats is None else stats
@@ -985,11 +986,12 @@ def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None,
         if good:
             break
         util = float(x[15]) if np.all(np.isfinite(x)) else math.inf
-        if util > cfg.give_up_utilisation * cfg.limit_scale:
+        converged = status.startswith("kSolutionFound")
+        if converged and util > cfg.give_up_utilisation * cfg.limit_scale:
             stats["gave_up"] = (
-                f"gave up after start {attempt + 1}: it ends needing {util:.2f} x the rate "
-                f"limits, over give_up_utilisation = {cfg.give_up_utilisation:g} x the "
-                f"allowed {cfg.limit_scale:g}")
+                f"gave up after start {attempt + 1}: SNOPT converged to a least-utilisation "
+                f"motion needing {util:.2f} x the rate limits, over give_up_utilisation = "
+                f"{cfg.give_up_utilisation:g} x the allowed {cfg.limit_scale:g}")
             break
     _, x, ok, status = best
     stats["evaluations"] = stats.get("evaluations", 0) + total_evaluations
