@@ -1,7 +1,9 @@
 """Atomic output files: write to a temporary file next to the target, then rename.
 
-Every file the commands write (figures, summaries, plans, replays, models) goes through
-:func:`atomic_path`, so a crash or a full disk never leaves a half-written result.
+Single files written by the lower layers (plans, model files, trajectory CSVs) go through
+:func:`atomic_path`, so a crash or a full disk never leaves a half-written file. The
+command line's output *sets* (a folder of figures and a summary) are written whole by
+:class:`drake_slide.app.outputs.OutputSet`.
 """
 
 import contextlib
@@ -9,7 +11,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_path", "write_figures_and_summary"]
+__all__ = ["atomic_path"]
 
 
 @contextlib.contextmanager
@@ -34,26 +36,3 @@ def atomic_path(path, *, suffix: str = ""):
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
-
-
-def write_figures_and_summary(out_dir, figures, summary: dict, *, close, dpi: int) -> list:
-    """Save each ``(file name, make)`` of ``figures`` (``make()`` returns a matplotlib
-    figure, ``close(fig)`` frees it) as PNG, then ``summary`` (its ``files`` set to what
-    was written) as ``summary.json``, every file atomically; returns the file names."""
-    import json
-
-    out_dir = Path(out_dir)
-    names = []
-    for name, make in figures:
-        fig = make()
-        try:
-            with atomic_path(out_dir / name) as tmp:
-                fig.savefig(tmp, format="png", dpi=dpi)
-        finally:
-            close(fig)
-        names.append(name)
-    summary["files"] = ["summary.json", *names]
-    text = json.dumps(summary, indent=2, default=float)
-    with atomic_path(out_dir / "summary.json") as tmp:
-        tmp.write_text(text + "\n", encoding="utf-8")
-    return summary["files"]

@@ -57,20 +57,88 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# Exceptions that are the user's input or environment, reported in one line: bad values
+# (ValueError), pydrake's YAML and argument errors (RuntimeError), the file system
+# (OSError), YAML syntax (yaml.YAMLError, a ValueError subclass is not guaranteed), damaged
+# files (EOFError, zipfile.BadZipFile is an Exception), and Ctrl-C.
+def _user_errors() -> tuple:
+    import zipfile
+
+    import yaml
+
+    return (ValueError, RuntimeError, OSError, EOFError, yaml.YAMLError, zipfile.BadZipFile)
+
+
+def error_message(command: str, err: BaseException) -> str:
+    """The one line ``drake-slide COMMAND: error: ...`` for ``err``."""
+    if isinstance(err, KeyboardInterrupt):
+        text = "interrupted (Ctrl-C); no output written"
+    elif isinstance(err, OSError) and err.filename is not None:
+        text = f"{err.strerror or type(err).__name__}: '{err.filename}'"
+    else:
+        text = str(err).strip() or type(err).__name__
+        if not isinstance(err, (ValueError, RuntimeError)):
+            text = f"{type(err).__name__}: {text}"
+    # One line: multi-line messages (pydrake's YAML errors) are joined.
+    text = " ".join(part.strip() for part in text.splitlines() if part.strip())
+    return f"drake-slide {command}: error: {text}"
+
+
+class _StdoutToStderr:
+    """Route file descriptor 1 to stderr while a command runs, and Python's ``sys.stdout``
+    to the real stdout: solver printouts (SNOPT, IPOPT write to fd 1 from C) cannot mix
+    into the command's output (``--json`` stays parseable). Only when ``sys.stdout`` is
+    the process' fd 1 (not under a test's capture or a ``redirect_stdout``)."""
+
+    def __enter__(self):
+        self._saved = None
+        try:
+            if sys.stdout.fileno() != 1:
+                return self
+        except (AttributeError, OSError, ValueError):
+            return self
+        sys.stdout.flush()
+        self._saved = os.dup(1)
+        self._old_stdout = sys.stdout
+        os.dup2(2, 1)
+        sys.stdout = open(os.dup(self._saved), "w", encoding=self._old_stdout.encoding,
+                          errors=self._old_stdout.errors, buffering=1, closefd=True)
+        return self
+
+    def __exit__(self, *exc):
+        if self._saved is None:
+            return False
+        try:
+            sys.stdout.flush()
+            sys.stdout.close()
+        finally:
+            sys.stdout = self._old_stdout
+            os.dup2(self._saved, 1)
+            os.close(self._saved)
+        return False
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
+    debug = bool(os.environ.get("DRAKE_SLIDE_DEBUG"))
     try:
-        return int(args._run(args) or 0)
-    except (ValueError, RuntimeError) as err:
-        # Bad input (ValueError) and pydrake's YAML errors (RuntimeError: unknown keys)
-        # are reported in one line; DRAKE_SLIDE_DEBUG=1 shows the traceback.
-        if os.environ.get("DRAKE_SLIDE_DEBUG"):
+        with _StdoutToStderr():
+            return int(args._run(args) or 0)
+    except KeyboardInterrupt as err:
+        if debug:
             raise
-        print(f"drake-slide {args.command}: error: {err}", file=sys.stderr)
+        print(error_message(args.command, err), file=sys.stderr)
+        return 130
+    except _user_errors() as err:
+        # Bad input and the environment are reported in one line naming the argument or
+        # field, the value and the rule; DRAKE_SLIDE_DEBUG=1 shows the traceback.
+        if debug:
+            raise
+        print(error_message(args.command, err), file=sys.stderr)
         return 2
 
 

@@ -5,21 +5,22 @@ three-piece path (5.42), the hand and anchor trajectories, and forward-simulates
 (Fig. 5.11) with the planning model and, as a model-mismatch check, with Table 5.1's
 initial-guess fingers. Writes to ``--out`` (default ``out/fcmap``): ``summary.json``,
 ``plan.npz`` and the figures ``fcmap.png`` (Fig. 5.10), ``snapshots.png`` (Fig. 5.11),
-``trajectories.png`` (Fig. 5.12-like). All files are written atomically.
+``trajectories.png`` (Fig. 5.12-like), as one output set (``drake_slide.app.outputs``:
+``--out`` checked before any work, a staging folder swapped in at the end, so a failed
+run never leaves an earlier run's ``plan.npz`` beside its summary).
 
 A goal outside the feasible region is refused before planning: the map and its figure
 are still written, the summary says ``goal_feasible: false`` and the exit code is 1.
 """
 
-import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from drake_slide.app.outputs import OutputSet, to_json
 from drake_slide.app.progress import Progress
-from drake_slide.atomic import atomic_path
 from drake_slide.params import SpringGraspParams, dump_params, load_params
 
 
@@ -54,14 +55,9 @@ def _load_config(args):
     return config
 
 
-def _write_json(path: Path, data: dict) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(data, indent=2, default=float) + "\n")
-
-
 def _write_npz(path: Path, **arrays) -> None:
-    with atomic_path(path, suffix=".npz") as tmp:
-        np.savez(tmp, **arrays)
+    with open(path, "wb") as stream:
+        np.savez(stream, **arrays)
 
 
 def _floats(values) -> list:
@@ -69,14 +65,19 @@ def _floats(values) -> list:
 
 
 def run(args) -> int:
+    started = time.perf_counter()
+    config = _load_config(args)
+    with OutputSet(args.out, command="fcmap") as out:  # checked before any work
+        code, summary = _run(args, config, out, started)
+    _report(args, summary, out.target)
+    return code
+
+
+def _run(args, config, out: OutputSet, started: float) -> tuple[int, dict]:
     from drake_slide.app.figures import spring as figs
     from planning.spring.fcmap import compute_fcmap, grasp_feasibility, most_robust_curve
     from planning.spring.regrasp import plan_spring_regrasp, simulate_spring_plan
 
-    started = time.perf_counter()
-    config = _load_config(args)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     summary: dict = {"config_yaml": dump_params(config)}
     with Progress(5, "fcmap", enabled=not args.json) as bar:
         feasible_goal, goal_reason, goal_d = grasp_feasibility(config.goal, config=config)
@@ -95,10 +96,9 @@ def run(args) -> int:
             summary["planned"] = False
             if not args.no_figures:
                 figs.save_figure(figs.fcmap_figure(fcmap, start=config.start, goal=config.goal),
-                                 out / "fcmap.png")
-            _write_json(out / "summary.json", summary)
-            _report(args, summary, out)
-            return 1
+                                 out.path("fcmap.png"))
+            out.write_json("summary.json", summary)
+            return 1, summary
         curve = most_robust_curve(config, fcmap)
         bar.update(1, "xi*")
         plan = plan_spring_regrasp(config, fcmap=fcmap, curve=curve)
@@ -110,9 +110,8 @@ def run(args) -> int:
             "path_solve_time_s": plan.solve_time,
         })
         if not plan.success:
-            _write_json(out / "summary.json", summary)
-            _report(args, summary, out)
-            return 1
+            out.write_json("summary.json", summary)
+            return 1, summary
         sim = simulate_spring_plan(plan)
         mismatch = simulate_spring_plan(plan, fingers=SpringGraspParams.initial_guess())
         bar.update(1, "simulation")
@@ -143,7 +142,7 @@ def run(args) -> int:
             "mismatch_force_balance_ok": mismatch.force_balance_ok,
         })
         _write_npz(
-            out / "plan.npz", t=plan.times, hand=plan.hand_positions,
+            out.path("plan.npz"), t=plan.times, hand=plan.hand_positions,
             hand_dot=plan.hand_velocities,
             anchors=plan.hand_positions[:, None, :] + np.stack(config.fingers.rest_points),
             planned_heights=plan.planned_heights, simulated_heights=sim.contacts.heights[0],
@@ -153,20 +152,19 @@ def run(args) -> int:
         if not args.no_figures:
             figs.save_figure(figs.fcmap_figure(fcmap, curve=curve, plan=plan,
                                                start=config.start, goal=config.goal),
-                             out / "fcmap.png")
-            figs.save_figure(figs.snapshot_figure(plan, sim), out / "snapshots.png")
-            figs.save_figure(figs.trajectory_figure(plan, sim), out / "trajectories.png")
+                             out.path("fcmap.png"))
+            figs.save_figure(figs.snapshot_figure(plan, sim), out.path("snapshots.png"))
+            figs.save_figure(figs.trajectory_figure(plan, sim), out.path("trajectories.png"))
         bar.update(1, "figures")
     summary["wall_time_s"] = time.perf_counter() - started
-    _write_json(out / "summary.json", summary)
-    _report(args, summary, out)
-    return 0
+    out.write_json("summary.json", summary)
+    return 0, summary
 
 
 def _report(args, summary: dict, out: Path) -> None:
     if args.json:
         printable = {k: v for k, v in summary.items() if k != "config_yaml"}
-        print(json.dumps(printable, indent=2, default=float))
+        print(to_json(printable))
         return
     print(f"goal feasible: {summary['goal_feasible']} ({summary['goal_reason']}); "
           f"start feasible: {summary['start_feasible']}")

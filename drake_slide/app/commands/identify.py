@@ -9,12 +9,12 @@ The synthetic experiment is the thesis' set-up: the hand moves 0.15 m in -y over
 5000 samples, Table 5.1's optimal column as the truth, 0.5 mm fingertip and 0.2 mm hand
 noise. When the file records its truth (synthetic files do) the report compares with it.
 Outputs (default ``out/identify``): ``summary.json`` and ``identification.png``
-(Fig. 5.9-like), written atomically.
+(Fig. 5.9-like), written as one output set (``drake_slide.app.outputs``; ``--out`` and
+the ``--make-synthetic`` file are checked before any work).
 """
 
-import json
+import math
 import sys
-from pathlib import Path
 
 
 def add_arguments(parser) -> None:
@@ -39,46 +39,60 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
 
 
+def _check_synthetic_args(args) -> None:
+    if not (math.isfinite(args.noise_mm) and 0 <= args.noise_mm <= 10):
+        raise ValueError(f"--noise-mm = {args.noise_mm!r} breaks '0 <= noise-mm <= 10' (a "
+                         "finite fingertip noise sigma in mm)")
+    if not (10 <= args.samples <= 1_000_000):
+        raise ValueError(f"--samples = {args.samples} breaks '10 <= samples <= 1000000'")
+    if args.seed < 0:
+        raise ValueError(f"--seed = {args.seed} breaks 'seed >= 0'")
+
+
 def run(args) -> int:
-    from drake_slide.atomic import atomic_path
+    from drake_slide.app.outputs import OutputSet, check_output_file, to_json
     from planning.spring import identify
 
     if args.make_synthetic:
         if args.file:
             raise ValueError("give either FILE (identify) or --make-synthetic FILE, not both")
+        _check_synthetic_args(args)
+        check_output_file(args.make_synthetic, "--make-synthetic")
         noise = 1e-3 * float(args.noise_mm)
         trajectory = identify.make_synthetic_trajectory(
             seed=args.seed, samples=args.samples, fingertip_noise=noise,
             hand_noise=0.4 * noise)
         path = identify.write_trajectory_csv(args.make_synthetic, trajectory)
         if args.json:
-            print(json.dumps({"written": str(path), "samples": trajectory.samples,
-                              "seed": args.seed}))
+            print(to_json({"written": str(path), "samples": trajectory.samples,
+                           "seed": args.seed}, indent=None))
         else:
             print(f"wrote {path} ({trajectory.samples} samples, seed {args.seed})")
         return 0
     if not args.file:
         raise ValueError("FILE is required (or use --make-synthetic FILE)")
-    trajectory = identify.read_trajectory_csv(args.file)
-    result = identify.identify_spring_parameters(trajectory, method=args.method,
-                                                 stride=args.stride)
-    truth = identify.truth_from_metadata(trajectory.metadata)
-    summary = result.summary(truth)
-    summary["file"] = str(args.file)
-    out = Path(args.out)
-    with atomic_path(out / "summary.json") as tmp:
-        tmp.write_text(json.dumps(summary, indent=2, default=float) + "\n")
-    if not args.no_figures:
-        from drake_slide.app.figures.spring import identification_figure, save_figure
+    if not (1 <= args.stride <= 1000):
+        raise ValueError(f"--stride = {args.stride} breaks '1 <= stride <= 1000'")
+    with OutputSet(args.out, command="identify") as out:  # checked before any work
+        trajectory = identify.read_trajectory_csv(args.file)
+        identify.check_hand_travel(trajectory, name=f"trajectory file {args.file}")
+        result = identify.identify_spring_parameters(trajectory, method=args.method,
+                                                     stride=args.stride)
+        truth = identify.truth_from_metadata(trajectory.metadata)
+        summary = result.summary(truth)
+        summary["file"] = str(args.file)
+        out.write_json("summary.json", summary)
+        if not args.no_figures:
+            from drake_slide.app.figures.spring import identification_figure, save_figure
 
-        save_figure(identification_figure(trajectory, result), out / "identification.png")
+            save_figure(identification_figure(trajectory, result), out.path("identification.png"))
     if args.json:
-        print(json.dumps(summary, indent=2, default=float))
+        print(to_json(summary))
     else:
         print(f"identification from {args.file}: {result.samples} samples, "
               f"{result.solve_time:.1f} s ({result.solver}, {result.solver_status})")
         print(result.table(truth))
         print(f"mean absolute fingertip error {1e3 * result.mean_abs_error:.3f} mm "
               f"(residual sigma {1e3 * result.residual_sigma:.3f} mm)")
-        print(f"wrote {out}/", file=sys.stderr)
+        print(f"wrote {out.target}/", file=sys.stderr)
     return 0 if result.success else 1

@@ -11,23 +11,26 @@ measurement noise, all seeded from ``--seed``.
 Writes to ``--out`` (default ``out/iterate``): ``summary.json`` (every iteration of
 every trial, and per-iteration statistics), ``fig4_15_trial0.png`` (planned vs actual
 r_f^B(t) of trial 0), ``fig4_17_repeatability.png`` (relative-position change and error
-per axis per iteration) and ``fig4_18_planning_time.png``. Files are written
-atomically. Exit code 0 when every trial ran all its iterations (or reached the goal
-early), 1 otherwise (the summary says why).
+per axis per iteration) and ``fig4_18_planning_time.png``, as one output set
+(``drake_slide.app.outputs``: ``--out`` checked before any work, swapped in at the end).
+Exit code 0 when every trial ran all its iterations (or reached the goal early), 1
+otherwise (the summary says why).
 """
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
+from drake_slide.app.outputs import OutputSet, to_json
 from drake_slide.app.progress import Progress
-from drake_slide.atomic import atomic_path
+
+# Upper bounds of the counts (each iteration plans and simulates for ~1 s of CPU).
+MAX_TRIALS = 1000
+MAX_ITERATIONS = 100
 
 
 def add_arguments(parser) -> None:
@@ -63,10 +66,11 @@ def trial_starts(trials: int, seed: int) -> list:
 
 
 def _check_args(args) -> None:
-    if args.trials < 1:
-        raise ValueError(f"--trials = {args.trials} breaks 'trials >= 1'")
-    if args.iterations < 1:
-        raise ValueError(f"--iterations = {args.iterations} breaks 'iterations >= 1'")
+    if not 1 <= args.trials <= MAX_TRIALS:
+        raise ValueError(f"--trials = {args.trials} breaks '1 <= trials <= {MAX_TRIALS}'")
+    if not 1 <= args.iterations <= MAX_ITERATIONS:
+        raise ValueError(f"--iterations = {args.iterations} breaks "
+                         f"'1 <= iterations <= {MAX_ITERATIONS}'")
     if args.true_mu is not None and not (math.isfinite(args.true_mu) and args.true_mu > 0):
         raise ValueError(f"--true-mu = {args.true_mu} breaks 'a finite friction coefficient > 0'")
 
@@ -111,6 +115,17 @@ def per_iteration_statistics(reports, iterations: int) -> list:
 
 
 def run(args) -> int:
+    _check_args(args)
+    with OutputSet(args.out, command="iterate") as out:  # checked before any work
+        summary, trials = _run(args, out)
+    if args.json:
+        print(to_json(summary))
+    else:
+        _report(summary)
+    return 0 if all(t["completed"] for t in trials) else 1
+
+
+def _run(args, out: OutputSet) -> tuple[dict, list]:
     from drake_slide.app.figures.pinch import (
         iteration_figure,
         planning_time_figure,
@@ -121,7 +136,6 @@ def run(args) -> int:
     from planning.pinch.iterate import AnalyticExecutor, AnalyticExecutorConfig, iterate_regrasp
     from planning.pinch.problems import THESIS_GOAL
 
-    _check_args(args)
     started = time.perf_counter()
     defaults = AnalyticExecutorConfig()
     true_mu = defaults.true_mu if args.true_mu is None else float(args.true_mu)
@@ -165,23 +179,17 @@ def run(args) -> int:
         "per_iteration": per_iteration_statistics(reports, args.iterations),
         "trial_results": trials,
     }
-    out = Path(args.out)
     written = []
     if not args.no_figures:
-        written.append(save_figure(iteration_figure(reports[0]), out / "fig4_15_trial0.png"))
-        written.append(save_figure(repeatability_figure(reports),
-                                   out / "fig4_17_repeatability.png"))
-        written.append(save_figure(planning_time_figure(reports),
-                                   out / "fig4_18_planning_time.png"))
+        for name, fig in (("fig4_15_trial0.png", iteration_figure(reports[0])),
+                          ("fig4_17_repeatability.png", repeatability_figure(reports)),
+                          ("fig4_18_planning_time.png", planning_time_figure(reports))):
+            save_figure(fig, out.path(name))
+            written.append(out.final_path(name))
     summary["wall_time_s"] = time.perf_counter() - started
-    summary["written"] = [str(p) for p in written] + [str(out / "summary.json")]
-    with atomic_path(out / "summary.json", suffix=".json") as tmp:
-        tmp.write_text(json.dumps(summary, indent=2, default=float) + "\n")
-    if args.json:
-        print(json.dumps(summary, indent=2, default=float))
-    else:
-        _report(summary)
-    return 0 if all(t["completed"] for t in trials) else 1
+    summary["written"] = [str(p) for p in written] + [str(out.final_path("summary.json"))]
+    out.write_json("summary.json", summary)
+    return summary, trials
 
 
 def _completed(report, iterations: int) -> bool:

@@ -5,8 +5,8 @@ grid of centres of rotation (l_c, psi), compares it with the deformed-ellipsoid
 approximation A(gamma) of Eqs. (B.18-B.24) for gamma in [0, gamma_max] (B.12), measures
 the convergence of the polar quadrature, and builds the four-finger grasp limit surface
 of Fig. 4.7. Writes ``summary.json`` and the figures ``figB3_numeric_vs_ellipsoid.png``,
-``figB4_cor_on_y_axis.png`` and ``fig4_7_four_finger_gls.png`` to ``--out``; every file is
-written to a temporary name and renamed, so a reader never sees a half-written result.
+``figB4_cor_on_y_axis.png`` and ``fig4_7_four_finger_gls.png`` to ``--out`` as one output
+set (``drake_slide.app.outputs``: checked before any work, swapped in at the end).
 
 Agreement metrics, per gamma and pad, over the COR grid:
 
@@ -20,13 +20,12 @@ Agreement metrics, per gamma and pad, over the COR grid:
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
-from drake_slide.atomic import write_figures_and_summary
+from drake_slide.app.outputs import OutputSet, to_json
 from drake_slide.limit_surface import GraspLimitSurface, limit_surface_wrench, wrench_map
 from drake_slide.params import PinchGraspParams
 from drake_slide.pinch import (
@@ -229,6 +228,10 @@ def four_finger_summary(n_points: int = 400, seed: int = 0) -> dict:
 # --------------------------------------------------------------------------------------
 
 
+# Upper bound of --gammas: each value costs two numeric limit surfaces.
+MAX_GAMMAS = 200
+
+
 def add_arguments(parser) -> None:
     parser.add_argument("--out", default="out/limit_surface", metavar="DIR",
                         help="output folder for summary.json and PNGs "
@@ -247,8 +250,9 @@ def compute_summary(params: PinchGraspParams, *, f_g: float, n_gammas: int) -> t
     """The report's numbers (summary dict) and the data its figures need."""
     if not (math.isfinite(f_g) and f_g < 0):
         raise ValueError(f"--f-g = {f_g!r} breaks 'f_g < 0' (gravity pushes the object down)")
-    if n_gammas < 2:
-        raise ValueError(f"--gammas = {n_gammas} breaks '--gammas >= 2'")
+    if not 2 <= n_gammas <= MAX_GAMMAS:
+        raise ValueError(f"--gammas = {n_gammas} breaks '2 <= gammas <= {MAX_GAMMAS}' (each "
+                         "gamma integrates two numeric limit surfaces over the COR grid)")
     a = params.patch_radius
     g_max = gamma_max(params, f_g=f_g)
     gammas = np.linspace(0.0, g_max, n_gammas)
@@ -404,20 +408,29 @@ def _figure_4_7(plt):
     return fig
 
 
-def write_outputs(out_dir: Path, summary: dict, fig_data: dict) -> list[str]:
-    """Write summary.json and the figures atomically; return the file names."""
+def write_outputs(out: OutputSet, summary: dict, fig_data: dict) -> list[str]:
+    """Write the figures, then summary.json (its ``files`` set), into the output set."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     figures = (
         ("figB3_numeric_vs_ellipsoid.png", lambda: _figure_b3(plt, fig_data)),
         ("figB4_cor_on_y_axis.png", lambda: _figure_b4(plt, fig_data)),
         ("fig4_7_four_finger_gls.png", lambda: _figure_4_7(plt)),
     )
-    return write_figures_and_summary(out_dir, figures, summary, close=plt.close, dpi=110)
+    names = []
+    for name, make in figures:
+        fig = make()
+        try:
+            out.write_figure(name, fig, dpi=110)
+        finally:
+            plt.close(fig)
+        names.append(name)
+    summary["files"] = ["summary.json", *names]
+    out.write_json("summary.json", summary)
+    return summary["files"]
 
 
 def format_table(summary: dict, out_dir: Path) -> str:
@@ -466,11 +479,12 @@ def format_table(summary: dict, out_dir: Path) -> str:
 
 def run(args) -> int:
     params = PinchGraspParams()
-    summary, fig_data = compute_summary(params, f_g=args.f_g, n_gammas=args.gammas)
-    out_dir = Path(args.out)
-    write_outputs(out_dir, summary, fig_data)
+    with OutputSet(args.out, command="limit-surface") as out:  # checked before any work
+        summary, fig_data = compute_summary(params, f_g=args.f_g, n_gammas=args.gammas)
+        write_outputs(out, summary, fig_data)
+    out_dir = out.target
     if args.json:
-        print(json.dumps(summary, indent=2, default=float))
+        print(to_json(summary))
     else:
         print(format_table(summary, out_dir))
     return 0

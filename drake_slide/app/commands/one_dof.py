@@ -4,13 +4,12 @@ Plans the three-phase motion (Eqs. 4.1-4.5), checks Theorem 1, simulates it exac
 the planned friction and with the worst-case frictions mu0 (1 -+ eps) (App. A), runs
 the iterative error reduction of Fig. 4.4 and writes ``summary.json`` plus the figures
 ``fig4_2_profiles.png``, ``fig4_3_friction_uncertainty.png`` and
-``fig4_4_error_reduction.png`` to ``--out``. Every file is written to a temporary name
-and renamed, so a reader never sees a half-written result.
+``fig4_4_error_reduction.png`` to ``--out`` as one output set (``drake_slide.app.outputs``:
+checked before any work, swapped in at the end, so a reader never sees a partial set).
 """
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from pathlib import Path
@@ -18,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_slide import one_dof
-from drake_slide.atomic import write_figures_and_summary
+from drake_slide.app.outputs import OutputSet, to_json
 
 # Relative tolerance of the self-check "errors stay within rho^k": the loop's ratios are
 # exact up to rounding (~1e-15 per iteration), and at a_f equal to the bound the ratio
@@ -88,8 +87,8 @@ def _events(sim: one_dof.OneDofSimulation) -> list[dict]:
 
 def compute_summary(args) -> tuple[dict, dict]:
     """The JSON summary and the objects the figures need."""
-    if args.iterations < 1:
-        raise ValueError(f"--iterations = {args.iterations!r} breaks 'iterations >= 1'")
+    if not 1 <= args.iterations <= 1000:
+        raise ValueError(f"--iterations = {args.iterations!r} breaks '1 <= iterations <= 1000'")
     theorem, a_f = _theorem1(args)
     plan = one_dof.one_dof_plan(a_f, args.a_o, args.a, args.d_goal)
     if plan.duration == 0.0:
@@ -259,14 +258,13 @@ def _figure_errors(plt, fig_data, rho):
     return fig
 
 
-def write_outputs(out_dir: Path, summary: dict, fig_data: dict) -> list[str]:
-    """Write summary.json and the figures atomically; return the file names."""
+def write_outputs(out: OutputSet, summary: dict, fig_data: dict) -> list[str]:
+    """Write the figures, then summary.json (its ``files`` set), into the output set."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     inputs = summary["inputs"]
     figures = (
         ("fig4_2_profiles.png", lambda: _figure_profiles(plt, fig_data)),
@@ -274,7 +272,17 @@ def write_outputs(out_dir: Path, summary: dict, fig_data: dict) -> list[str]:
          lambda: _figure_uncertainty(plt, fig_data, inputs["epsilon"])),
         ("fig4_4_error_reduction.png", lambda: _figure_errors(plt, fig_data, inputs["rho"])),
     )
-    return write_figures_and_summary(out_dir, figures, summary, close=plt.close, dpi=120)
+    names = []
+    for name, make in figures:
+        fig = make()
+        try:
+            out.write_figure(name, fig, dpi=120)
+        finally:
+            plt.close(fig)
+        names.append(name)
+    summary["files"] = ["summary.json", *names]
+    out.write_json("summary.json", summary)
+    return summary["files"]
 
 
 def format_table(summary: dict, out_dir: Path) -> str:
@@ -328,11 +336,12 @@ def run(args) -> int:
         value = getattr(args, name)
         if not math.isfinite(value):
             raise ValueError(f"--{name.replace('_', '-')} = {value!r} breaks 'finite'")
-    summary, fig_data = compute_summary(args)
-    out_dir = Path(args.out)
-    write_outputs(out_dir, summary, fig_data)
+    with OutputSet(args.out, command="one-dof") as out:  # checked before any work
+        summary, fig_data = compute_summary(args)
+        write_outputs(out, summary, fig_data)
+    out_dir = out.target
     if args.json:
-        print(json.dumps(summary, indent=2, default=float))
+        print(to_json(summary))
     else:
         print(format_table(summary, out_dir))
     if summary["theorem1"]["satisfied"] and not summary["error_reduction"]["within_rho_k_bound"]:

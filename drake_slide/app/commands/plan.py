@@ -9,14 +9,15 @@ validated final error; on failure the residual of every named constraint.
 
 ``--out FILE`` saves the plan (``.npz``, the ``shared/DESIGN.md`` keys); ``--plot DIR``
 writes ``fig4_10_motion.png``, ``fig4_11_trajectories.png`` and ``fig4_12_joints.png``.
-Files are written atomically. Exit code 0 for a valid plan, 1 when the planner found
+Both locations are checked before planning; the plan file is written atomically
+(temporary file + rename), the figures as one output set (``drake_slide.app.outputs``).
+Exit code 0 for a valid plan, 1 when the planner found
 none (the reason is printed), 2 for bad input.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import sys
 import time
@@ -64,6 +65,14 @@ def pose_from_cli(name: str, values) -> np.ndarray:
     bad = [v for v in values if not math.isfinite(v)]
     if bad:
         raise ValueError(f"--{name} = {values} breaks 'finite numbers [m, m, deg]'")
+    if abs(values[2]) > 360.0:
+        raise ValueError(f"--{name} theta = {values[2]:g} deg breaks '-360 <= theta <= 360' "
+                         "(the planner takes the goal angle nearest the start's: the "
+                         "shortest rotation)")
+    for axis, value in zip("xy", values[:2]):
+        if abs(value) > 0.5:
+            raise ValueError(f"--{name} {axis} = {value:g} m breaks '|{axis}| <= 0.5 m' (a "
+                             "position on the plate, in metres)")
     warn_if_radians(f"--{name}", values[2])
     return np.array([values[0], values[1], math.radians(values[2])])
 
@@ -73,8 +82,8 @@ def _planning_params(mu):
 
     params = PinchGraspParams()
     if mu is not None:
-        if not (math.isfinite(mu) and mu > 0):
-            raise ValueError(f"--mu = {mu} breaks 'a finite friction coefficient > 0'")
+        if not (math.isfinite(mu) and 0 < mu <= 5):
+            raise ValueError(f"--mu = {mu} breaks '0 < mu <= 5' (a friction coefficient)")
         params = dataclasses.replace(params, mu=float(mu))
     return params
 
@@ -127,29 +136,43 @@ def plan_summary(plan, *, config, wall_time: float) -> dict:
 
 
 def run(args) -> int:
+    from drake_slide.app.outputs import OutputSet, check_output_file, to_json
     from planning.pinch.regrasp_program import PlannerConfig, plan_dynamic_regrasp
 
     r_init = pose_from_cli("init", args.init)
     r_goal = pose_from_cli("goal", args.goal)
     params = _planning_params(args.mu)
+    if args.out:
+        check_output_file(args.out, "--out")
+    plot = OutputSet(args.plot, command="plan", option="--plot") if args.plot else None
     config = PlannerConfig(solver=args.solver)
     started = time.perf_counter()
-    plan = plan_dynamic_regrasp(r_init, r_goal, params=params, config=config)
+    try:
+        plan = plan_dynamic_regrasp(r_init, r_goal, params=params, config=config)
+    except BaseException:
+        if plot is not None:
+            plot.discard()
+        raise
     wall = time.perf_counter() - started
     summary = plan_summary(plan, config=config, wall_time=wall)
     written = []
+    if plot is not None:
+        with plot:
+            if plan.success:
+                from drake_slide.app.figures.pinch import write_plan_figures
+
+                names = [p.name for p in write_plan_figures(plan, plot.staging,
+                                                           limit_scale=config.limit_scale)]
+                written += [str(plot.final_path(name)) for name in names]
+            else:
+                plot.discard()
     if plan.success and args.out:
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        written.append(str(plan.save(out)))  # temporary file + rename
-    if plan.success and args.plot:
-        from drake_slide.app.figures.pinch import write_plan_figures
-
-        written += [str(p) for p in write_plan_figures(plan, args.plot,
-                                                       limit_scale=config.limit_scale)]
+        written.insert(0, str(plan.save(out)))  # temporary file + rename
     summary["written"] = written
     if args.json:
-        print(json.dumps(summary, indent=2, default=float))
+        print(to_json(summary))
     else:
         _report(summary)
     if not plan.success and (args.out or args.plot):

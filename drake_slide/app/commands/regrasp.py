@@ -15,26 +15,24 @@ and the per-iteration table, and writes to ``--out``:
 * ``replay.html``: the Meshcat recording, self-contained.
 
 ``--compare-model`` adds the model-vs-physics table (:mod:`hardware_sim.pinch.model_vs_physics`)
-for the executed iterations and ``--compare-plans`` seeded plans. Every file is written
-to a temporary name and renamed. Exit code 0 when every iteration ran (whatever the
-error), 1 when planning or an experiment failed, 2 for bad input.
+for the executed iterations and ``--compare-plans`` seeded plans. ``--out`` is checked
+before any work and the files are written as one set (``drake_slide.app.outputs``: a
+staging folder swapped in at the end; a failed run leaves the previous set intact).
+Exit code 0 when every iteration ran (whatever the error), 1 when planning or an
+experiment failed, 2 for bad input.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
-from drake_slide.atomic import atomic_path
+from drake_slide.app.outputs import OutputSet, to_json
 from hardware_sim.pinch.scenario import load_scenario, scenario_names
 
 __all__ = ["add_arguments", "run", "write_outputs"]
-
 
 def add_arguments(parser) -> None:
     parser.add_argument("--scenario", default="Default", metavar="NAME",
@@ -61,31 +59,22 @@ def add_arguments(parser) -> None:
                              "(default 3)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
+# Upper bounds of the counts (each iteration or compared plan is ~30-60 s of CPU).
+MAX_ITERATIONS = 20
+MAX_COMPARE_PLANS = 100
+
 
 def _check_args(args) -> None:
-    if args.iterations < 1:
-        raise ValueError(f"--iterations = {args.iterations} breaks 'iterations >= 1'")
-    if args.compare_plans < 0:
-        raise ValueError(f"--compare-plans = {args.compare_plans} breaks '>= 0'")
-
-
-def _write_json(path: Path, data: dict) -> None:
-    text = json.dumps(data, indent=2, default=_json_default, allow_nan=True)
-    with atomic_path(path) as tmp:
-        tmp.write_text(text + "\n", encoding="utf-8")
-
-
-def _json_default(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
-
+    if not 1 <= args.iterations <= MAX_ITERATIONS:
+        raise ValueError(f"--iterations = {args.iterations} breaks '1 <= iterations <= "
+                         f"{MAX_ITERATIONS}'")
+    if not 0 <= args.compare_plans <= MAX_COMPARE_PLANS:
+        raise ValueError(f"--compare-plans = {args.compare_plans} breaks '0 <= compare-plans "
+                         f"<= {MAX_COMPARE_PLANS}'")
 
 def write_outputs(out_dir: Path, run, summary: dict) -> list[str]:
-    """Figures and replay of ``run`` into ``out_dir`` (atomic); returns the file names.
-    summary.json is written by the caller last."""
+    """Figures and replay of ``run`` into ``out_dir`` (the staging folder of the output
+    set); returns the file names. summary.json is written by the caller last."""
     from drake_slide.app.figures.regrasp import (
         finger_tracking_figure,
         iterations_figure,
@@ -93,7 +82,6 @@ def write_outputs(out_dir: Path, run, summary: dict) -> list[str]:
         save_figure,
     )
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     files = []
     executed = [r for r in run.report.records if r.execution is not None and r.plan is not None
                 and len(r.execution.t)]
@@ -113,6 +101,12 @@ def write_outputs(out_dir: Path, run, summary: dict) -> list[str]:
     run.executor.save_replay(out_dir / "replay.html")
     files.append("replay.html")
     return files
+
+def _outliers_rejected(run) -> dict:
+    """Samples the estimator rejected as outliers, per tracked body (filter.outlier_gate)."""
+    estimator = run.executor.station.estimator
+    context = estimator.GetMyContextFromRoot(run.executor.simulator.get_context())
+    return {name: int(count) for name, count in estimator.rejected_samples(context).items()}
 
 
 def _model_vs_physics(run, args, log) -> list[dict]:
@@ -141,7 +135,6 @@ def _model_vs_physics(run, args, log) -> list[dict]:
         rows.append(compare_execution(label, result, mu=mu, plan=plan).to_dict())
     return rows
 
-
 def run(args) -> int:
     from pydrake.geometry import Meshcat
 
@@ -157,30 +150,33 @@ def run(args) -> int:
             print(f"[{time.perf_counter() - wall_start:7.1f} s] {message}", file=sys.stderr,
                   flush=True)
 
-    meshcat = Meshcat()  # records the replay; served live only with --meshcat
-    if args.meshcat:
-        print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr, flush=True)
-    log(f"scenario {args.scenario!r}: r_init = [{scenario.initial.grasp.x:g} m, "
-        f"{scenario.initial.grasp.y:g} m, {scenario.initial.grasp.theta_deg:g} deg], "
-        f"simulated friction {scenario.contact.friction:g}, {args.iterations} iteration(s)")
-    run_ = run_regrasp(scenario=scenario, iterations=args.iterations, meshcat=meshcat,
-                       progress=log)
-    summary = summarise(run_)
-    summary["scenario"] = {"name": args.scenario, "text": args.scenario_text}
-    out_dir = Path(args.out)
-    start = time.perf_counter()
-    log(f"writing figures and replay.html to {out_dir}")
-    files = write_outputs(out_dir, run_, summary)
-    summary["timing_s"]["outputs"] = time.perf_counter() - start
-    if args.compare_model:
+    out = OutputSet(args.out, command="regrasp")  # checked before any work
+    with out:
+        meshcat = Meshcat()  # records the replay; served live only with --meshcat
+        if args.meshcat:
+            print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr, flush=True)
+        log(f"scenario {args.scenario!r}: r_init = [{scenario.initial.grasp.x:g} m, "
+            f"{scenario.initial.grasp.y:g} m, {scenario.initial.grasp.theta_deg:g} deg], "
+            f"simulated friction {scenario.contact.friction:g}, {args.iterations} iteration(s)")
+        run_ = run_regrasp(scenario=scenario, iterations=args.iterations, meshcat=meshcat,
+                           progress=log)
+        summary = summarise(run_)
+        summary["scenario"] = {"name": args.scenario, "text": args.scenario_text}
+        summary["vision_outliers_rejected"] = _outliers_rejected(run_)
         start = time.perf_counter()
-        summary["model_vs_physics"] = _model_vs_physics(run_, args, log)
-        summary["timing_s"]["model_vs_physics"] = time.perf_counter() - start
-    summary["timing_s"]["total_wall"] = time.perf_counter() - wall_start
-    summary["files"] = ["summary.json", *files]
-    _write_json(out_dir / "summary.json", summary)
+        log(f"writing figures and replay.html to {out.target}")
+        files = write_outputs(out.staging, run_, summary)
+        summary["timing_s"]["outputs"] = time.perf_counter() - start
+        if args.compare_model:
+            start = time.perf_counter()
+            summary["model_vs_physics"] = _model_vs_physics(run_, args, log)
+            summary["timing_s"]["model_vs_physics"] = time.perf_counter() - start
+        summary["timing_s"]["total_wall"] = time.perf_counter() - wall_start
+        summary["files"] = ["summary.json", *files]
+        out.write_json("summary.json", summary)
+    out_dir = out.target
     if args.json:
-        print(json.dumps(summary, indent=2, default=_json_default))
+        print(to_json(summary))
     else:
         print(format_table(summary))
         if args.compare_model:

@@ -5,19 +5,17 @@ pressure ball (``hardware_sim.soft_catch.station``), throws the ball (seeded), c
 500 Hz catch controller fed by the motion capture and CAF estimate, and writes to
 ``--out`` (default ``out/soft_catch``): ``summary.json`` (every measured number, the
 scenario as YAML), ``soft_catch.png`` (Fig. 3.6 analogue) and ``replay.html`` (a
-self-contained Meshcat replay). Every file is written atomically.
+self-contained Meshcat replay), as one output set (``drake_slide.app.outputs``: ``--out``
+checked before any work, swapped in at the end).
 
 Exit code 0 when the ball was caught (resting on the board near its centre at the end),
 1 for a failed catch (the summary says why and when), 2 for bad input.
 """
 
-import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from drake_slide.atomic import atomic_path
+from drake_slide.app.outputs import OutputSet, to_json
 
 
 def add_arguments(parser) -> None:
@@ -64,30 +62,20 @@ def run(args) -> int:
     from hardware_sim.soft_catch.station import catch_figure, run_soft_catch
 
     scenario = _load(args)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    meshcat = Meshcat()
-    if args.meshcat:
-        print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
-    result = run_soft_catch(scenario=scenario, meshcat=meshcat,
-                            replay_html=out / "replay.html",
-                            realtime_rate=1.0 if args.meshcat else 0.0)
-    save_figure(catch_figure(result), out / "soft_catch.png")
-    summary = result.summary()
-    summary["scenario_name"] = args.scenario
-    summary["scenario_yaml"] = dump_soft_catch_scenario(scenario)
-    with atomic_path(out / "summary.json") as tmp:
-        tmp.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
-    _report(args, summary, out)
+    with OutputSet(args.out, command="soft-catch") as out:  # checked before any work
+        meshcat = Meshcat()
+        if args.meshcat:
+            print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
+        result = run_soft_catch(scenario=scenario, meshcat=meshcat,
+                                replay_html=out.path("replay.html"),
+                                realtime_rate=1.0 if args.meshcat else 0.0)
+        save_figure(catch_figure(result), out.path("soft_catch.png"))
+        summary = result.summary()
+        summary["scenario_name"] = args.scenario
+        summary["scenario_yaml"] = dump_soft_catch_scenario(scenario)
+        out.write_json("summary.json", summary)
+    _report(args, summary, out.target)
     return 0 if result.success else 1
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
 
 
 def _fmt(value, scale: float = 1.0, digits: int = 3) -> str:
@@ -97,7 +85,7 @@ def _fmt(value, scale: float = 1.0, digits: int = 3) -> str:
 def _report(args, summary: dict, out: Path) -> None:
     if args.json:
         printable = {k: v for k, v in summary.items() if k != "scenario_yaml"}
-        print(json.dumps(printable, indent=2, default=_json_default))
+        print(to_json(printable))
         return
     verdict = "CAUGHT" if summary["success"] else "FAILED"
     print(f"soft catch: {verdict} ({summary['reason']})")

@@ -5,22 +5,26 @@ Runs ``--n`` trials (:mod:`hardware_sim.pinch.trials`: the thesis start perturbe
 prints per-iteration error and planning-time statistics and writes to ``--out``:
 ``summary.json`` (every trial and the distributions), ``fig4_17_errors.png`` (box plots
 of the error to the goal per axis, at the start and after each iteration) and
-``fig4_18_planning_time.png`` (planning time per iteration). Files are written
-atomically. The same ``--seed`` gives the same errors whatever ``--workers`` is.
+``fig4_18_planning_time.png`` (planning time per iteration), as one output set
+(``drake_slide.app.outputs``: ``--out`` and the scenario checked before any work).
+The same ``--seed`` gives the same errors whatever ``--workers`` is.
 Exit code 0 when every trial completed, 1 otherwise, 2 for bad input.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
-from pathlib import Path
 
+from drake_slide.app.outputs import OutputSet, to_json
 from drake_slide.app.progress import Progress
-from drake_slide.atomic import atomic_path
-from hardware_sim.pinch.scenario import scenario_names
+from hardware_sim.pinch.scenario import load_scenario, scenario_names
+
+# Upper bounds of the counts (a trial is ~30-60 s of CPU per iteration).
+MAX_TRIALS = 1000
+MAX_ITERATIONS = 20
+MAX_WORKERS = 64
 
 __all__ = ["add_arguments", "run"]
 
@@ -74,6 +78,20 @@ def format_table(stats: dict) -> str:
 
 
 def run(args) -> int:
+    for name, high in (("n", MAX_TRIALS), ("iterations", MAX_ITERATIONS),
+                       ("workers", MAX_WORKERS)):
+        if not 1 <= getattr(args, name) <= high:
+            raise ValueError(f"--{name} = {getattr(args, name)} breaks '1 <= {name} <= {high}'")
+    if args.seed < 0:
+        raise ValueError(f"--seed = {args.seed} breaks '>= 0'")
+    # The workers load the scenario themselves; check it (and --out) here, before any work.
+    load_scenario(scenario_name=args.scenario, scenario_text=args.scenario_text)
+    with OutputSet(args.out, command="trials") as out:
+        code = _run(args, out)
+    return code
+
+
+def _run(args, out: OutputSet) -> int:
     from drake_slide.app.figures.regrasp import (
         planning_time_figure,
         save_figure,
@@ -86,11 +104,6 @@ def run(args) -> int:
         trials_summary,
     )
 
-    for name in ("n", "iterations", "workers"):
-        if getattr(args, name) < 1:
-            raise ValueError(f"--{name} = {getattr(args, name)} breaks '>= 1'")
-    if args.seed < 0:
-        raise ValueError(f"--seed = {args.seed} breaks '>= 0'")
     workers = min(args.workers, args.n)
     start = time.perf_counter()
     with Progress(args.n, "trials") as bar:
@@ -105,12 +118,11 @@ def run(args) -> int:
                             scenario_text=args.scenario_text, progress=progress)
     wall = time.perf_counter() - start
     stats = trials_summary(trials, iterations=args.iterations)
-    out_dir = Path(args.out)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = out.target
     errors = error_array(trials, args.iterations)
     times = planning_time_array(trials, args.iterations)
-    save_figure(trial_errors_figure(errors), out_dir / "fig4_17_errors.png")
-    save_figure(planning_time_figure(times), out_dir / "fig4_18_planning_time.png")
+    save_figure(trial_errors_figure(errors), out.path("fig4_17_errors.png"))
+    save_figure(planning_time_figure(times), out.path("fig4_18_planning_time.png"))
     summary = {
         "job": "trials",
         "n": args.n, "iterations": args.iterations, "workers": workers, "seed": args.seed,
@@ -120,9 +132,8 @@ def run(args) -> int:
         "trials": trials,
         "files": ["summary.json", "fig4_17_errors.png", "fig4_18_planning_time.png"],
     }
-    text = json.dumps(summary, indent=2)
-    with atomic_path(out_dir / "summary.json") as tmp:
-        tmp.write_text(text + "\n", encoding="utf-8")
+    text = to_json(summary)
+    out.write_json("summary.json", summary)
     if args.json:
         print(text)
     else:
