@@ -28,6 +28,7 @@ the rate limits allow, 0.28-0.47 on the default run), so the planned slides do s
 import dataclasses
 import math
 import typing
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +59,16 @@ __all__ = [
 ]
 
 
+# Upper bounds of the scenario's durations, delays and sizes (documented limits: a run
+# longer than MAX_DURATION or a delay beyond MAX_DELAY is a typo, not an experiment).
+MAX_DURATION = 60.0  # simulated seconds of one run or interval [s]
+MAX_HOLD = 10.0  # a hold before or after a plan [s]
+MAX_DELAY = 0.5  # any one motion-capture delay [s]
+MAX_INTERVALS = 1000  # occlusion intervals
+MAX_FRICTION = 5.0  # Coulomb friction coefficient [-]
+MAX_REACH = 2.0  # hand position in the plane of motion [m]
+
+
 def _array(*values: float):
     return dataclasses.field(default_factory=lambda: np.array(values, dtype=float))
 
@@ -81,11 +92,14 @@ class ContactConfig:
     pad_hunt_crossley_dissipation: float = 3.0
 
     def validate(self, path: str) -> None:
-        check_positive(f"{path}.friction", self.friction)
-        check_positive(f"{path}.pad_hydroelastic_modulus", self.pad_hydroelastic_modulus)
+        # Bounds: friction of real pad materials stays below ~2 (rubber on glass); the
+        # modulus spans foam (1e4 Pa) to hard plastic (1e10 Pa).
+        check_in_range(f"{path}.friction", self.friction, 0.0, MAX_FRICTION, low_open=True)
+        check_in_range(f"{path}.pad_hydroelastic_modulus", self.pad_hydroelastic_modulus,
+                       1e3, 1e11)
         check_in_range(f"{path}.pad_resolution_hint", self.pad_resolution_hint, 1e-4, 0.1)
-        check_positive(f"{path}.pad_hunt_crossley_dissipation",
-                       self.pad_hunt_crossley_dissipation, allow_zero=True)
+        check_in_range(f"{path}.pad_hunt_crossley_dissipation",
+                       self.pad_hunt_crossley_dissipation, 0.0, 1e3)
 
 
 @dataclasses.dataclass
@@ -108,6 +122,9 @@ class HandPose:
 
     def validate(self, path: str) -> None:
         as_float_array(path, [self.x, self.y, self.theta_deg])
+        check_in_range(f"{path}.x", self.x, -MAX_REACH, MAX_REACH)
+        check_in_range(f"{path}.y", self.y, -MAX_REACH, MAX_REACH)
+        check_angle_deg(f"{path}.theta_deg", self.theta_deg)
 
 
 @dataclasses.dataclass
@@ -128,6 +145,13 @@ class GraspPlacement:
 
     def validate(self, path: str) -> None:
         as_float_array(path, [self.x, self.y, self.theta_deg])
+        check_angle_deg(f"{path}.theta_deg", self.theta_deg)
+        from drake_slide.params import PinchGraspParams
+        from drake_slide.pinch import check_pad_on_plate
+
+        params = PinchGraspParams()
+        check_pad_on_plate(f"{path} = [{self.x:g} m, {self.y:g} m]", self.x, self.y,
+                           params.patch_radius, params.object_size)
 
 
 @dataclasses.dataclass
@@ -220,6 +244,15 @@ class VisionConfig:
     orientation_noise_std: float = 0.005
     # Intervals in which the markers are occluded and no frame is produced [s].
     occlusions: list[TimeInterval] = dataclasses.field(default_factory=list)
+    # Fault model (all off by default). Dropouts: every ``dropout_period`` the markers
+    # are lost for ``dropout_duration`` (no frames), at a phase drawn from the seed [s]
+    # (0 = none).
+    dropout_period: float = 0.0
+    dropout_duration: float = 0.0
+    # Outliers: with this probability per frame and body the tracked position jumps by
+    # ``outlier_magnitude`` in a random direction (a mislabelled marker) [-], [m].
+    outlier_probability: float = 0.0
+    outlier_magnitude: float = 0.05
 
     @property
     def period(self) -> float:
@@ -227,14 +260,29 @@ class VisionConfig:
 
     def validate(self, path: str) -> None:
         check_in_range(f"{path}.rate", self.rate, 1.0, 10000.0)
-        for name in ("processing_delay_mean", "processing_delay_std", "network_delay_std",
-                     "position_noise_std", "orientation_noise_std", "spike_delay_min"):
-            check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
-        check_in_range(f"{path}.network_delay_mean", self.network_delay_mean, -1.0, 1.0)
+        # Delays are non-negative (data never arrives before it is captured) and at most
+        # MAX_DELAY; noise at most 5 cm / 0.5 rad (beyond that nothing can be tracked).
+        for name in ("processing_delay_mean", "processing_delay_std", "network_delay_mean",
+                     "network_delay_std", "spike_delay_min"):
+            check_in_range(f"{path}.{name}", getattr(self, name), 0.0, MAX_DELAY)
+        check_in_range(f"{path}.position_noise_std", self.position_noise_std, 0.0, 0.05)
+        check_in_range(f"{path}.orientation_noise_std", self.orientation_noise_std, 0.0, 0.5)
         check_in_range(f"{path}.spike_probability", self.spike_probability, 0.0, 1.0)
-        check_in_range(f"{path}.spike_delay_max", self.spike_delay_max, self.spike_delay_min)
+        check_in_range(f"{path}.spike_delay_max", self.spike_delay_max, self.spike_delay_min,
+                       MAX_DELAY)
+        check_in_range(f"{path}.dropout_period", self.dropout_period, 0.0, MAX_DURATION)
+        check_in_range(f"{path}.dropout_duration", self.dropout_duration, 0.0,
+                       self.dropout_period if self.dropout_period > 0 else 0.0,
+                       high_open=self.dropout_period > 0)
+        check_in_range(f"{path}.outlier_probability", self.outlier_probability, 0.0, 1.0)
+        check_in_range(f"{path}.outlier_magnitude", self.outlier_magnitude, 0.0, 1.0)
+        if len(self.occlusions) > MAX_INTERVALS:
+            raise ValueError(f"{path}.occlusions has {len(self.occlusions)} intervals, breaks "
+                             f"'at most {MAX_INTERVALS}'")
         for i, interval in enumerate(self.occlusions):
-            check_in_range(f"{path}.occlusions[{i}].end", interval.end, interval.start)
+            check_in_range(f"{path}.occlusions[{i}].start", interval.start, 0.0, MAX_DURATION)
+            check_in_range(f"{path}.occlusions[{i}].end", interval.end, interval.start,
+                           MAX_DURATION)
 
 
 @dataclasses.dataclass
@@ -248,6 +296,12 @@ class FilterConfig:
     n: int = 10
     # An estimate more than this after the newest sample is flagged stale [s].
     max_age: float = 0.05
+    # Outlier rejection: a sample whose position is farther than this from the CAF's
+    # prediction at its receive time is dropped, unless the previous
+    # ``outlier_max_rejections`` samples were dropped too (then the jump is taken as
+    # real) [m] (0 = off, the default: the thesis' filter has no gate).
+    outlier_gate: float = 0.0
+    outlier_max_rejections: int = 3
     # Also filter the hand's motion-capture samples (ports hand.*). Off by default: the
     # thesis measured the hand by the encoders and forward kinematics (Sec. 4.7.1), and
     # a second filter costs ~3 % of real time [-].
@@ -257,7 +311,11 @@ class FilterConfig:
         check_in_range(f"{path}.period", self.period, 1e-4, 0.1)
         if self.n < 3 or self.m < self.n:
             raise ValueError(f"{path}: (m, n) = ({self.m}, {self.n}) breaks 'm >= n >= 3'")
-        check_positive(f"{path}.max_age", self.max_age)
+        if self.m > 1000:
+            raise ValueError(f"{path}.m = {self.m} breaks 'm <= 1000'")
+        check_in_range(f"{path}.max_age", self.max_age, 0.0, 1.0, low_open=True)
+        check_in_range(f"{path}.outlier_gate", self.outlier_gate, 0.0, 1.0)
+        check_in_range(f"{path}.outlier_max_rejections", self.outlier_max_rejections, 0, 100)
 
 
 @dataclasses.dataclass
@@ -288,14 +346,19 @@ class ExecutorConfig:
     clearance_check_period: float = 0.01
 
     def validate(self, path: str) -> None:
-        check_positive(f"{path}.initial_settle_time", self.initial_settle_time, allow_zero=True)
-        check_positive(f"{path}.approach_max_velocity", self.approach_max_velocity)
-        check_positive(f"{path}.approach_max_acceleration", self.approach_max_acceleration)
-        check_positive(f"{path}.settle_time", self.settle_time, allow_zero=True)
+        # Holds are bounded by MAX_HOLD (each simulated second costs ~1 s of CPU); the
+        # approach speeds by the WAM's joint limits (~3 rad/s, Table 4.1 scale).
+        check_in_range(f"{path}.initial_settle_time", self.initial_settle_time, 0.0, MAX_HOLD)
+        check_in_range(f"{path}.approach_max_velocity", self.approach_max_velocity, 0.0, 3.0,
+                       low_open=True)
+        check_in_range(f"{path}.approach_max_acceleration", self.approach_max_acceleration,
+                       0.0, 30.0, low_open=True)
+        check_in_range(f"{path}.settle_time", self.settle_time, 0.0, MAX_HOLD)
         check_in_range(f"{path}.grasp_loss_tilt_deg", self.grasp_loss_tilt_deg, 0.0, 90.0,
                        low_open=True)
         check_positive(f"{path}.grasp_loss_height", self.grasp_loss_height)
-        check_positive(f"{path}.grasp_check_period", self.grasp_check_period)
+        check_in_range(f"{path}.grasp_check_period", self.grasp_check_period, 0.0, 1.0,
+                       low_open=True)
         check_in_range(f"{path}.min_clearance", self.min_clearance, 0.0, 0.5)
         check_in_range(f"{path}.clearance_check_period", self.clearance_check_period,
                        1e-4, 1.0)
@@ -313,7 +376,7 @@ class VisualizationConfig:
     publish_period: float = 1.0 / 32.0
 
     def validate(self, path: str) -> None:
-        check_positive(f"{path}.publish_period", self.publish_period)
+        check_in_range(f"{path}.publish_period", self.publish_period, 1e-3, 10.0)
 
 
 @dataclasses.dataclass
@@ -359,10 +422,11 @@ class Scenario:
         if isinstance(self.random_seed, bool) or int(self.random_seed) != self.random_seed \
                 or self.random_seed < 0:
             raise ValueError(f"random_seed = {self.random_seed!r} breaks 'integer >= 0'")
-        check_positive("simulation_duration", self.simulation_duration, allow_zero=True)
+        check_in_range("simulation_duration", self.simulation_duration, 0.0, MAX_DURATION)
         check_in_range("plane_height", self.plane_height, 0.0, 5.0)
         config = self.plant_config
         check_in_range("plant_config.time_step", config.time_step, 1e-5, 0.01, low_open=True)
+        check_plant_tolerances(config)
         if config.discrete_contact_approximation not in ("lagged", "sap", "similar"):
             raise ValueError(
                 f"plant_config.discrete_contact_approximation = "
@@ -394,6 +458,10 @@ class Scenario:
 
 # --- loading --------------------------------------------------------------------------
 
+# Longest --scenario-text accepted [characters].
+MAX_SCENARIO_TEXT = 100_000
+
+
 def _fields_of(schema) -> dict[str, object] | None:
     """Field name -> type of a dataclass or Drake config struct (None for leaves)."""
     if dataclasses.is_dataclass(schema):
@@ -405,8 +473,86 @@ def _fields_of(schema) -> dict[str, object] | None:
     return None
 
 
+def check_plant_tolerances(config: MultibodyPlantConfig) -> None:
+    """Range checks of the plant's tolerances before Drake sees them (Drake aborts)."""
+    check_in_range("plant_config.stiction_tolerance", config.stiction_tolerance, 0.0, 1.0,
+                   low_open=True)
+    check_in_range("plant_config.penetration_allowance", config.penetration_allowance,
+                   0.0, 1.0, low_open=True)
+    check_in_range("plant_config.sap_near_rigid_threshold", config.sap_near_rigid_threshold,
+                   0.0, 1.0)
+
+
+def check_angle_deg(name: str, value: float) -> None:
+    """Angles in degrees: finite, |value| <= 360, and a warning when they look like radians
+    (0 < |value| <= 2 pi)."""
+    check_in_range(name, value, -360.0, 360.0)
+    if 0.0 < abs(value) <= 2 * math.pi + 1e-9:
+        warnings.warn(f"{name} = {value:g} deg looks like radians (|value| <= 2 pi); angles "
+                      "are in degrees in the scenario YAML", stacklevel=3)
+
+
+_NUMBER_TYPES = (int, float)
+
+
+def _describe(schema) -> str:
+    if schema is float:
+        return "a number"
+    if schema is int:
+        return "an integer"
+    if schema is bool:
+        return "true or false"
+    if schema is str:
+        return "a string"
+    if schema is np.ndarray:
+        return "a list of numbers"
+    if typing.get_origin(schema) is list:
+        return "a list"
+    return f"a mapping of {getattr(schema, '__name__', schema)} fields"
+
+
+def _is_number(node) -> bool:
+    """A YAML number: PyYAML (YAML 1.1) reads ``1e9`` as a string, Drake's loader (YAML
+    1.2) as a float, so strings that parse as floats count."""
+    if isinstance(node, bool):
+        return False
+    if isinstance(node, _NUMBER_TYPES):
+        return True
+    if isinstance(node, str):
+        try:
+            float(node)
+        except ValueError:
+            return False
+        return True
+    return False
+
+
+def _type_ok(node, schema) -> bool:
+    """Whether the YAML value ``node`` can be a ``schema`` (leaf types only)."""
+    if schema is bool:
+        return isinstance(node, bool)
+    if schema is int:
+        return isinstance(node, int) and not isinstance(node, bool)
+    if schema is float:
+        return _is_number(node)
+    if schema is str:
+        return isinstance(node, str)
+    if schema is np.ndarray:
+        return isinstance(node, list) and all(_is_number(v) for v in node)
+    if typing.get_origin(schema) is list:
+        return isinstance(node, list)
+    if _fields_of(schema) is not None:
+        return isinstance(node, dict)
+    return True  # other types (unions, enums): left to pydrake's loader
+
+
 def _check_keys(node, schema, path: str) -> None:
-    """Raise ``ValueError`` for a key that is not a field, listing the valid fields."""
+    """Raise ``ValueError`` for a key that is not a field (listing the valid fields) or a
+    value of the wrong type (naming the field, the value and the type wanted), before
+    pydrake's loader sees the text (it would assert or abort)."""
+    if path and not _type_ok(node, schema):
+        shown = repr(node) if len(repr(node)) <= 60 else repr(node)[:57] + "..."
+        raise ValueError(f"scenario field '{path}' = {shown} breaks '{_describe(schema)}'")
     fields = _fields_of(schema)
     if fields is None or not isinstance(node, dict):
         origin = typing.get_origin(schema)
@@ -425,6 +571,17 @@ def _check_keys(node, schema, path: str) -> None:
         _check_keys(value, fields[key], f"{path}.{key}" if path else key)
 
 
+def _parse_yaml(text: str, what: str):
+    """``yaml.safe_load`` with syntax errors as one-line ``ValueError``s naming ``what``."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+        raise ValueError(f"{what} is not valid YAML{where}: {problem}") from None
+
+
 def default_scenario_file() -> Path:
     """The YAML file of the built-in named scenarios."""
     return Path(__file__).resolve().parent / "scenarios" / "pinch_station.yaml"
@@ -438,7 +595,18 @@ def scenario_names(filename: str | Path | None = None) -> list[str]:
 
 def named_scenarios_in(path: Path) -> list[str]:
     """Names of the scenarios (top-level keys) of the YAML file ``path``."""
-    return list((yaml.safe_load(Path(path).read_text()) or {}).keys())
+    document = _parse_yaml(_read_text(path), f"scenario file {path}") or {}
+    if not isinstance(document, dict):
+        raise ValueError(f"scenario file {path} breaks 'a YAML mapping of named scenarios'")
+    return list(document.keys())
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise ValueError(f"scenario file {path} is not UTF-8 text ({err.reason} at byte "
+                         f"{err.start})") from None
 
 
 def load_scenario(*, filename: str | Path | None = None, scenario_name: str = "Default",
@@ -457,14 +625,22 @@ def load_named_scenario(schema, path: Path, scenario_name: str, scenario_text: s
     (fields it leaves out keep the dataclass defaults), overridden by the YAML mapping
     ``scenario_text``, then ``validate()``d. Unknown names and keys raise ``ValueError``
     naming them and listing the valid ones."""
-    document = yaml.safe_load(path.read_text()) or {}
+    document = _parse_yaml(_read_text(path), f"scenario file {path}") or {}
+    if not isinstance(document, dict):
+        raise ValueError(f"scenario file {path} breaks 'a YAML mapping of named scenarios'")
     if scenario_name not in document:
         raise ValueError(
             f"scenario_name = {scenario_name!r} is not in {path}; valid names are: "
             f"{sorted(document)}"
         )
-    _check_keys(document[scenario_name] or {}, schema, "")
-    override = yaml.safe_load(scenario_text) if scenario_text.strip() else {}
+    entry = document[scenario_name] or {}
+    if not isinstance(entry, dict):
+        raise ValueError(f"scenario {scenario_name!r} of {path} breaks 'a YAML mapping'")
+    _check_keys(entry, schema, "")
+    if len(scenario_text) > MAX_SCENARIO_TEXT:
+        raise ValueError(f"scenario_text has {len(scenario_text)} characters, breaks "
+                         f"'at most {MAX_SCENARIO_TEXT}'")
+    override = _parse_yaml(scenario_text, "scenario_text") if scenario_text.strip() else {}
     if override is None:
         override = {}
     if not isinstance(override, dict):

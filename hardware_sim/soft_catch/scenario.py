@@ -24,11 +24,13 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_slide.checks import as_float_array, check_in_range, check_positive
 from hardware_sim.pinch.scenario import (
+    MAX_DURATION,
     ControllerConfig,
     FilterConfig,
     VisionConfig,
     VisualizationConfig,
     _array,
+    check_plant_tolerances,
     load_named_scenario,
     named_scenarios_in,
 )
@@ -381,10 +383,13 @@ class SoftCatchScenario:
         if isinstance(self.random_seed, bool) or int(self.random_seed) != self.random_seed \
                 or self.random_seed < 0:
             raise ValueError(f"random_seed = {self.random_seed!r} breaks 'integer >= 0'")
-        check_positive("simulation_duration", self.simulation_duration)
+        # At most MAX_DURATION simulated seconds (a catch is over in ~2 s).
+        check_in_range("simulation_duration", self.simulation_duration, 0.0, MAX_DURATION,
+                       low_open=True)
         check_in_range("shoulder_height", self.shoulder_height, 0.3, 3.0)
         config = self.plant_config
         check_in_range("plant_config.time_step", config.time_step, 1e-5, 0.005, low_open=True)
+        check_plant_tolerances(config)
         if "hydroelastic" not in config.contact_model:
             raise ValueError(
                 f"plant_config.contact_model = {config.contact_model!r} breaks "
