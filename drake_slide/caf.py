@@ -106,7 +106,7 @@ class ConstantAccelerationFilter:
 
     ``n`` (>= 3) newest samples are fitted, out of a buffer of ``m`` (>= n, default n)
     samples sorted by receive time. A prediction more than ``max_age`` seconds after the
-    newest sample is still returned but flagged ``stale``.
+    newest sample, or one that is not finite, is still returned but flagged ``stale``.
     """
 
     def __init__(self, *, n: int = 10, m: int | None = None, max_age: float = 0.05):
@@ -322,7 +322,9 @@ class ConstantAccelerationFilter:
         if not math.isfinite(tq):
             raise ValueError(f"t_query = {t_query!r} breaks 'finite'")
         values, age = self.predict_values(tq)
-        return CafPrediction(np.array(values), age > self.max_age, age)
+        # A non-finite prediction (huge poses overflow the fit) is never fresh.
+        stale = age > self.max_age or not all(math.isfinite(v) for v in values)
+        return CafPrediction(np.array(values), stale, age)
 
     def predict_values(self, t_query: float) -> tuple[list, float]:
         """:meth:`predict`'s pose as a list of 6 floats, and the age, for a finite float

@@ -122,7 +122,11 @@ def check_spd(name: str, matrix, *, size: int | None = None, rtol: float = 1e-9)
     if size is not None and values.shape != (size, size):
         raise ValueError(f"{name} has shape {values.shape}, expected ({size}, {size})")
     check_finite(name, values)
-    scale = max(1.0, float(np.max(np.abs(values))))
+    # Relative thresholds: the scale is the matrix's own largest entry, so a valid SPD
+    # matrix of any unit (1e-9 or 1e9) passes and a singular one fails.
+    scale = float(np.max(np.abs(values)))
+    if scale == 0.0:
+        raise ValueError(f"{name} = {_short(values)} breaks 'positive definite' (all zero)")
     asym = float(np.max(np.abs(values - values.T)))
     if asym > rtol * scale * 1e3:
         raise ValueError(
@@ -132,5 +136,5 @@ def check_spd(name: str, matrix, *, size: int | None = None, rtol: float = 1e-9)
     if eig_min <= rtol * scale:
         raise ValueError(
             f"{name} = {_short(values)} breaks 'positive definite' "
-            f"(smallest eigenvalue {eig_min:.3g} <= 0)"
+            f"(smallest eigenvalue {eig_min:.3g} <= {rtol:g} x the largest entry {scale:.3g})"
         )

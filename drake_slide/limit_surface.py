@@ -114,8 +114,18 @@ def limit_surface_wrench(A, v):
         else:
             w = _matvec(binv, values)
         quad = np.einsum("...i,...i->...", values, w)
-        if np.all(quad > 0.0):
+        if np.all(quad > 0.0) and np.all(np.isfinite(quad)):
             return w / np.sqrt(quad)[..., None]
+        # Scale safety: v^T B v over- or underflows for huge or tiny velocities; the
+        # wrench depends only on v's direction (Eq. 4.10 is homogeneous of degree 0),
+        # so retry with each v divided by its largest entry.
+        mag = np.max(np.abs(values), axis=-1, keepdims=True)
+        if np.all(mag > 0.0):
+            unit = values / mag
+            w = _matvec(binv, unit) if binv.ndim != 2 else unit @ binv.T
+            quad = np.einsum("...i,...i->...", unit, w)
+            if np.all(quad > 0.0) and np.all(np.isfinite(quad)):
+                return w / np.sqrt(quad)[..., None]
     norms = np.linalg.norm(np.atleast_2d(values), axis=-1)
     if np.any(norms == 0.0):
         row = int(np.argmin(norms))

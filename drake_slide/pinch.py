@@ -29,7 +29,9 @@ from drake_slide.checks import as_float_array, check_in_range, is_autodiff_array
 from drake_slide.params import PinchGraspParams
 
 __all__ = [
+    "MAX_PAD_AREA_OFF_PLATE",
     "PressureModel",
+    "check_pad_on_plate",
     "ellipsoid_matrix_local",
     "gamma_max",
     "local_to_plus_rotation",
@@ -40,6 +42,51 @@ __all__ = [
     "pressure_model",
     "translation_cors",
 ]
+
+
+# Largest share of a pad's area allowed off the plate. The pressure model (Eq. 4.7-4.9,
+# App. B) assumes the whole disk of radius a in contact; the pad may hang a little over
+# the edge (the thesis' own one-shot start r_init = [-0.011, -0.022] m puts 1.7 % of the
+# 25.4 mm pad off the 0.09 m side, the +-3 mm trial starts up to ~6 %); more is refused,
+# not modelled.
+MAX_PAD_AREA_OFF_PLATE = 0.10
+
+
+def _segment_fraction(depth: float) -> float:
+    """Share of a unit disk beyond a chord at ``depth`` (in radii) from its edge."""
+    depth = min(max(depth, 0.0), 2.0)
+    d = 1.0 - depth  # chord distance from the centre
+    return (math.acos(d) - d * math.sqrt(max(0.0, 1.0 - d * d))) / math.pi
+
+
+def pad_area_off_plate(x: float, y: float, radius: float, size) -> float:
+    """Share of the pad disk (centre [x, y] in the object frame, radius a) outside the
+    plate of side lengths ``size`` centred on the object frame (an upper bound: the
+    corner region is counted once per edge)."""
+    half = 0.5 * np.asarray(size, float)
+    over = 0.0
+    for centre, h in ((x, half[0]), (y, half[1])):
+        over += _segment_fraction((abs(centre) + radius - h) / radius)
+    return min(over, 1.0)
+
+
+def check_pad_on_plate(name: str, x: float, y: float, radius: float, size) -> None:
+    """Raise ``ValueError`` when more than MAX_PAD_AREA_OFF_PLATE of the pad is off the plate."""
+    off = pad_area_off_plate(float(x), float(y), float(radius), size)
+    if off > MAX_PAD_AREA_OFF_PLATE:
+        half = 0.5 * np.asarray(size, float)
+        low, high = 0.0, 1.0  # the overhang depth (in radii) at the limit, by bisection
+        for _ in range(40):
+            mid = 0.5 * (low + high)
+            low, high = (mid, high) if _segment_fraction(mid) < MAX_PAD_AREA_OFF_PLATE \
+                else (low, mid)
+        inset = (1.0 - low) * radius
+        raise ValueError(
+            f"{name} puts {100 * off:.0f} % of the {1e3 * radius:.1f} mm pad off the "
+            f"{size[0]:g} m x {size[1]:g} m plate, breaks 'at most "
+            f"{100 * MAX_PAD_AREA_OFF_PLATE:.0f} % of the pad off the plate' (pad centre "
+            f"|x| <= {half[0] - inset:.4f} m on the x axis, |y| <= {half[1] - inset:.4f} m on "
+            "the y axis)")
 
 
 def _fg(params: PinchGraspParams, f_g: float | None) -> float:

@@ -126,42 +126,118 @@ class DynamicRegraspPlan:
         return path
 
 
+# Longest plan accepted on load [s] and most knots (the planner's plans are ~2-3 s with
+# ~1200 knots at 2 ms).
+MAX_PLAN_DURATION = 60.0
+MAX_PLAN_KNOTS = 1_000_000
+
+
 def load_plan(path: str | Path) -> DynamicRegraspPlan:
-    """Read a plan written by :meth:`DynamicRegraspPlan.save`."""
+    """Read a plan written by :meth:`DynamicRegraspPlan.save`, validated: every array
+    finite and of the right shape, times strictly increasing, phase times positive and
+    summing to the plan's duration, ``r_init`` / ``r_goal`` equal to r_f^B at the ends.
+    Every error is a ``ValueError`` naming the file."""
+    import zipfile
+
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"plan file {path} is a folder, not a .npz file")
+    if not path.is_file():
+        raise ValueError(f"plan file {path} does not exist")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return _load_plan(path, data)
+    except (zipfile.BadZipFile, EOFError, OSError, UnicodeDecodeError) as err:
+        raise ValueError(f"plan file {path} is not a readable .npz plan "
+                         f"({type(err).__name__}: {err})") from None
+    except RuntimeError as err:  # the parameters' YAML (pydrake)
+        raise ValueError(f"plan file {path}: {err}") from None
+
+
+def _array(path: Path, data, key: str, shape: tuple) -> np.ndarray:
+    try:
+        values = np.asarray(data[key], dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"plan file {path}: '{key}' is not numeric") from None
+    ok = values.ndim == len(shape) and all(w is None or w == g
+                                          for w, g in zip(shape, values.shape))
+    if not ok:
+        want = "(" + ", ".join("N" if w is None else str(w) for w in shape) + ")"
+        raise ValueError(f"plan file {path}: '{key}' has shape {values.shape}, expected {want}")
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"plan file {path}: '{key}' breaks 'all entries finite' (NaN or inf)")
+    return values
+
+
+def _load_plan(path: Path, data) -> DynamicRegraspPlan:
     required = ("t", "q_object", "q_hand", "r_f_B", "joint_q", "phase_times", "params_yaml")
-    with np.load(path, allow_pickle=False) as data:
-        missing = [k for k in required if k not in data.files]
-        if missing:
-            raise ValueError(f"plan file {path} lacks keys {missing}; required: {list(required)}")
-        t = data["t"]
-        trajectories = {}
-        for key in ("q_object", "q_hand", "r_f_B", "joint_q"):
-            dot_key = key + "_dot"
-            if dot_key in data.files:
-                trajectories[key] = hermite(t, data[key], data[dot_key])
-            else:  # files from other tools: shape-preserving cubic through the samples
-                trajectories[key] = PiecewisePolynomial.CubicShapePreserving(t, data[key].T)
-        params = load_params(PinchGraspParams, data=str(data["params_yaml"]))
-        limits = (
-            load_params(ArmLimits, data=str(data["limits_yaml"]))
-            if "limits_yaml" in data.files
-            else ArmLimits()
-        )
-        r_f = trajectories["r_f_B"]
-        return DynamicRegraspPlan(
-            success=True,
-            reason="loaded from " + str(path),
-            r_init=data["r_init"] if "r_init" in data.files else r_f.value(t[0]).ravel(),
-            r_goal=data["r_goal"] if "r_goal" in data.files else r_f.value(t[-1]).ravel(),
-            phase_times=data["phase_times"],
-            params=params,
-            limits=limits,
-            solver=str(data["solver"]) if "solver" in data.files else "",
-            solver_status=str(data["solver_status"]) if "solver_status" in data.files else "",
-            solve_time=float(data["solve_time"]) if "solve_time" in data.files else 0.0,
-            decision_variables=(
-                data["decision_variables"] if "decision_variables" in data.files else None
-            ),
-            **trajectories,
-        )
+    missing = [k for k in required if k not in data.files]
+    if missing:
+        raise ValueError(f"plan file {path} lacks keys {missing}; required: {list(required)}")
+    t = _array(path, data, "t", (None,))
+    if not 2 <= t.size <= MAX_PLAN_KNOTS:
+        raise ValueError(f"plan file {path}: 't' has {t.size} knots, breaks '2 <= knots <= "
+                         f"{MAX_PLAN_KNOTS}'")
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        k = int(np.argmax(steps <= 0)) + 1
+        raise ValueError(f"plan file {path}: 't' breaks 'strictly increasing' at knot {k} "
+                         f"(t = {t[k - 1]!r} then {t[k]!r})")
+    duration = float(t[-1] - t[0])
+    if duration > MAX_PLAN_DURATION:
+        raise ValueError(f"plan file {path}: duration {duration:g} s breaks '<= "
+                         f"{MAX_PLAN_DURATION:g} s'")
+    n = t.size
+    phase_times = _array(path, data, "phase_times", (3,))
+    if np.any(phase_times <= 0) or abs(float(np.sum(phase_times)) - duration) > 1e-6 * max(
+            1.0, duration):
+        raise ValueError(
+            f"plan file {path}: phase_times = {phase_times.tolist()} breaks 'T1, T2, T3 > 0 "
+            f"summing to the plan's duration {duration:g} s'")
+    trajectories = {}
+    for key in ("q_object", "q_hand", "r_f_B", "joint_q"):
+        values = _array(path, data, key, (n, 3))
+        dot_key = key + "_dot"
+        if dot_key in data.files:
+            trajectories[key] = hermite(t, values, _array(path, data, dot_key, (n, 3)))
+        else:  # files from other tools: shape-preserving cubic through the samples
+            trajectories[key] = PiecewisePolynomial.CubicShapePreserving(t, values.T)
+    params = load_params(PinchGraspParams, data=str(data["params_yaml"]))
+    limits = (
+        load_params(ArmLimits, data=str(data["limits_yaml"]))
+        if "limits_yaml" in data.files
+        else ArmLimits()
+    )
+    r_f = trajectories["r_f_B"]
+    ends = {"r_init": r_f.value(t[0]).ravel(), "r_goal": r_f.value(t[-1]).ravel()}
+    poses = {}
+    for key, end in ends.items():
+        if key not in data.files:
+            poses[key] = end
+            continue
+        pose = _array(path, data, key, (3,))
+        gap = np.abs(pose - end)
+        # Tolerances: the saved knots are the spline's own values (exact round trip);
+        # 1 um and 1e-6 rad allow files written by other tools with float32 rounding.
+        if gap[0] > 1e-6 or gap[1] > 1e-6 or gap[2] > 1e-6:
+            where = "first" if key == "r_init" else "last"
+            raise ValueError(f"plan file {path}: {key} = {pose.tolist()} breaks '= r_f_B at "
+                             f"the {where} knot = {end.tolist()}'")
+        poses[key] = pose
+    return DynamicRegraspPlan(
+        success=True,
+        reason="loaded from " + str(path),
+        r_init=poses["r_init"],
+        r_goal=poses["r_goal"],
+        phase_times=phase_times,
+        params=params,
+        limits=limits,
+        solver=str(data["solver"]) if "solver" in data.files else "",
+        solver_status=str(data["solver_status"]) if "solver_status" in data.files else "",
+        solve_time=float(data["solve_time"]) if "solve_time" in data.files else 0.0,
+        decision_variables=(
+            _array(path, data, "decision_variables", (15,))
+            if "decision_variables" in data.files else None
+        ),
+        **trajectories,
+    )

@@ -53,7 +53,7 @@ from drake_slide.checks import as_float_array, check_in_range
 from drake_slide.dual import Dual, const_matmul, seed, stack
 from drake_slide.limit_surface import GraspLimitSurface
 from drake_slide.params import ArmLimits, PinchGraspParams
-from drake_slide.pinch import PinchGrasp
+from drake_slide.pinch import PinchGrasp, check_pad_on_plate
 from drake_slide.planar_dynamics import relative_to_world
 from planning.pinch.arm3r import Arm3R
 from planning.pinch.plan import DynamicRegraspPlan, hermite
@@ -258,12 +258,15 @@ class RegraspProblem:
         self.arm = arm
         self.config = config
         self.r_init = as_float_array("r_init", r_init, (3,))
-        self.r_goal = as_float_array("r_goal", r_goal, (3,))
+        self.r_goal = as_float_array("r_goal", r_goal, (3,)).copy()  # its angle is wrapped
         self.pinch = PinchGrasp(params)
         self._check_grasp("r_init", self.r_init)
         self._check_grasp("r_goal", self.r_goal)
         delta = self.r_goal - self.r_init
         delta[2] = math.remainder(delta[2], 2 * math.pi)  # shortest rotation
+        # The goal angle is taken as its equivalent nearest r_init (e.g. 540 deg -> 180 deg
+        # from 164 deg), so the plan, its validation and the reported goal agree.
+        self.r_goal[2] = self.r_init[2] + delta[2]
         self.delta = delta
         tol_p, tol_th = config.min_regrasp
         if np.hypot(delta[0], delta[1]) < tol_p and abs(delta[2]) < tol_th:
@@ -312,6 +315,8 @@ class RegraspProblem:
                 f"{name} = [{r[0]:.4f} m, {r[1]:.4f} m] puts the finger centre outside the "
                 f"{2 * lx:.3f} m x {2 * ly:.3f} m object (|x| <= {lx:g}, |y| <= {ly:g})"
             )
+        check_pad_on_plate(f"{name} = [{r[0]:.4f} m, {r[1]:.4f} m]", r[0], r[1],
+                           self.params.patch_radius, self.params.object_size)
 
     # -- the motion -------------------------------------------------------------------
     @staticmethod

@@ -82,6 +82,12 @@ FORMAT_LINE = "# drake_slide fingertip trajectory v1 (units: s, m; object frame 
 # Parameter names in the order of the decision variables and their scales D.
 PARAMETER_NAMES = ("mu", "K1_x", "K1_y", "K2_x", "K2_y", "p01_x", "p01_y", "p02_x", "p02_y")
 PARAMETER_SCALES = np.array([0.01, 10.0, 10.0, 10.0, 10.0, 1e-3, 1e-3, 1e-3, 1e-3])
+# Singular values of the scaled Jacobian below this fraction of the largest count as zero:
+# the parameters along them are not identifiable.
+IDENTIFIABLE_RTOL = 1e-8
+# Least hand travel of an experiment [m]: without it the fingers never slide, and the
+# friction and stiffnesses are not identifiable (Sec. 5.7.2 moves the hand 0.15 m).
+MIN_HAND_TRAVEL = 5e-3
 # The 7 identifiable parameters (K_iy follows from the gauge K_ix + K_iy = const).
 REDUCED_NAMES = ("mu", "K1_x", "K2_x", "p01_x", "p01_y", "p02_x", "p02_y")
 
@@ -140,12 +146,22 @@ def write_trajectory_csv(path, trajectory: FingertipTrajectory) -> Path:
 def read_trajectory_csv(path, *, min_samples: int = 10) -> FingertipTrajectory:
     """Read and validate a trajectory CSV; errors name the column and row."""
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"trajectory file {path} is a folder, not a CSV file")
     if not path.is_file():
         raise ValueError(f"trajectory file {path} does not exist")
+    try:
+        return _read_trajectory_csv(path, min_samples)
+    except UnicodeDecodeError as err:
+        raise ValueError(f"trajectory file {path} is not a text CSV file ({err.reason} at byte "
+                         f"{err.start})") from None
+
+
+def _read_trajectory_csv(path: Path, min_samples: int) -> FingertipTrajectory:
     metadata: dict = {}
     header = None
     rows: list[tuple[int, list[str]]] = []
-    with path.open() as handle:
+    with path.open(encoding="utf-8") as handle:
         for line_number, raw in enumerate(handle, start=1):
             line = raw.strip()
             if not line:
@@ -290,6 +306,16 @@ def truth_from_metadata(metadata: dict) -> SpringGraspParams | None:
         )
     except (KeyError, TypeError, ValueError):
         return None
+
+
+def check_hand_travel(trajectory: FingertipTrajectory, name: str = "trajectory") -> None:
+    """Refuse data whose hand hardly moves: the parameters are not identifiable from it."""
+    travel = float(np.max(np.linalg.norm(trajectory.hand - trajectory.hand[0], axis=1)))
+    if not travel >= MIN_HAND_TRAVEL:
+        raise ValueError(
+            f"{name}: the hand moves {1e3 * travel:.2f} mm, breaks 'hand travel >= "
+            f"{1e3 * MIN_HAND_TRAVEL:g} mm': the fingers never slide, so mu, K1, K2, p01, "
+            "p02 are not identifiable from it")
 
 
 def _theta_to_params(theta: np.ndarray) -> SpringGraspParams:
@@ -507,6 +533,7 @@ def identify_spring_parameters(
     obj = ExtrudedObject() if obj is None else obj
     guess = SpringGraspParams.initial_guess() if initial_guess is None else initial_guess
     theta0 = _params_to_theta(guess)
+    check_hand_travel(trajectory)
     model = _Model(trajectory, obj, int(stride), smoothing_window)
     for i in (1, 2):
         obj.check_contact_height(i, model.initial_heights[i - 1])
@@ -533,10 +560,16 @@ def identify_spring_parameters(
     params = _theta_to_params(theta)
     r = model.residuals(theta[None])[0]
     sigma = float(1.4826 * np.median(np.abs(r - np.median(r))))
-    std = _lad_standard_errors(model, theta, sigma)
+    std, rank, condition = _lad_standard_errors(model, theta, sigma)
     per_finger = np.abs(r.reshape(-1, 2, 2)).mean(axis=(0, 2))
     fitted = model.heights(theta[None])[0]
     reason = "identified" if success else f"stopped: {status}"
+    if rank < len(REDUCED_NAMES):
+        success = False
+        reason = (f"not identifiable: the fingertip Jacobian has rank {rank} of "
+                  f"{len(REDUCED_NAMES)} (condition number {condition:.3g}, singular values "
+                  f"below {IDENTIFIABLE_RTOL:g} of the largest); the data do not determine "
+                  f"{', '.join(REDUCED_NAMES)}")
     return IdentificationResult(
         success=success, reason=reason, parameters=params, initial_guess=guess, std=std,
         l1_cost=float(np.abs(r).sum()), mean_abs_error=float(np.abs(r).mean()),
@@ -659,8 +692,9 @@ def _reduced_to_full(theta: np.ndarray, phi: np.ndarray, sums: np.ndarray) -> np
     return out
 
 
-def _lad_standard_errors(model: _Model, theta: np.ndarray, sigma: float) -> dict:
-    """1-sigma from (pi/2) sigma^2 (J^T J)^-1, J in the 7 identifiable parameters."""
+def _lad_standard_errors(model: _Model, theta: np.ndarray, sigma: float) -> tuple:
+    """1-sigma from (pi/2) sigma^2 (J^T J)^-1, J in the 7 identifiable parameters; also
+    the rank and condition number of J (NaN standard errors when rank-deficient)."""
     sums = np.array([theta[1] + theta[2], theta[3] + theta[4]])
     phi = np.array([theta[0], theta[1], theta[3], *theta[5:9]])
     steps = np.array([1e-4, 0.1, 0.1, 1e-5, 1e-5, 1e-5, 1e-5])
@@ -672,6 +706,16 @@ def _lad_standard_errors(model: _Model, theta: np.ndarray, sigma: float) -> dict
             rows.append(_reduced_to_full(theta, p, sums))
     r = model.residuals(np.array(rows))
     jac = ((r[0::2] - r[1::2]) / (2 * steps[:, None])).T
+    # Identifiability: rank and condition number of J with columns scaled to the
+    # parameters' natural units (PARAMETER_SCALES), relative singular-value threshold.
+    scaled = jac * np.array([PARAMETER_SCALES[i] for i in (0, 1, 3, 5, 6, 7, 8)])[None, :]
+    singular = np.linalg.svd(scaled, compute_uv=False)
+    top = float(singular[0]) if singular.size else 0.0
+    rank = int(np.sum(singular > IDENTIFIABLE_RTOL * top)) if top > 0 else 0
+    condition = float(top / singular[-1]) if singular[-1] > 0 else math.inf
+    if rank < phi.size:
+        nan = {k: math.nan for k in PARAMETER_NAMES}
+        return nan, rank, condition
     cov = (math.pi / 2) * sigma**2 * np.linalg.pinv(jac.T @ jac)
     std_phi = np.sqrt(np.maximum(np.diag(cov), 0.0))
     std = {
@@ -679,7 +723,7 @@ def _lad_standard_errors(model: _Model, theta: np.ndarray, sigma: float) -> dict
         "K2_y": std_phi[2], "p01_x": std_phi[3], "p01_y": std_phi[4], "p02_x": std_phi[5],
         "p02_y": std_phi[6],
     }
-    return {k: float(v) for k, v in std.items()}
+    return {k: float(v) for k, v in std.items()}, rank, condition
 
 
 def stiffness_scale_sensitivity(trajectory: FingertipTrajectory, *,
