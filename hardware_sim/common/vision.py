@@ -47,6 +47,8 @@ __all__ = [
 
 _BLOCK = 4096  # frames per block of random draws
 _STREAM = 36  # stream id of the vision draws within the scenario seed
+_FAULT_STREAM = 37  # stream id of the fault draws (outliers, dropout phase): a separate
+# stream, so that turning faults on leaves every other draw unchanged
 
 
 def pose6(X: RigidTransform) -> np.ndarray:
@@ -169,6 +171,36 @@ class DelayModel:
         _, _, noise = self._block(index // _BLOCK)
         return noise[index % _BLOCK]
 
+    def _fault_block(self, block: int):
+        key = ("fault", block)
+        cached = self._cache.get(key)
+        if cached is not None:
+            return cached
+        c = self._c
+        rng = np.random.default_rng(np.random.SeedSequence([self._seed, _FAULT_STREAM, block]))
+        hit = rng.random((_BLOCK, self._n_bodies)) < c.outlier_probability
+        direction = rng.normal(0.0, 1.0, (_BLOCK, self._n_bodies, 3))
+        direction /= np.maximum(np.linalg.norm(direction, axis=2, keepdims=True), 1e-12)
+        jumps = np.where(hit[:, :, None], c.outlier_magnitude * direction, 0.0)
+        if len(self._cache) > 8:
+            self._cache.clear()
+        self._cache[key] = result = (hit, jumps)
+        return result
+
+    def outlier(self, index: int) -> np.ndarray | None:
+        """Position jumps of frame ``index`` per body, (n_bodies, 3) [m], or None (most
+        frames: no outlier)."""
+        if self._c.outlier_probability <= 0.0:
+            return None
+        hit, jumps = self._fault_block(index // _BLOCK)
+        k = index % _BLOCK
+        return jumps[k] if hit[k].any() else None
+
+    def dropout_phase(self) -> float:
+        """Start of the first dropout [s], uniform in [0, dropout_period) from the seed."""
+        rng = np.random.default_rng(np.random.SeedSequence([self._seed, _FAULT_STREAM, 2**31]))
+        return float(rng.uniform(0.0, self._c.dropout_period))
+
 
 def expected_delay_moments(config: VisionConfig) -> tuple[float, float]:
     """Mean and standard deviation of :class:`DelayModel`'s delay [s] (closed form)."""
@@ -237,6 +269,9 @@ class MotionCaptureSensor(LeafSystem):
         self._shift = 1 if sampled_plant_outputs else 0
         self.holds = self.history + self._shift if self.history else 0
         self._occlusions = [(iv.start, iv.end) for iv in config.occlusions]
+        self._dropout = ((config.dropout_period, config.dropout_duration,
+                          self._delays.dropout_phase())
+                         if config.dropout_period > 0 and config.dropout_duration > 0 else None)
         self._plant = plant
         self._fk_context = plant.CreateDefaultContext()
         self._nq = plant.num_positions()
@@ -265,6 +300,11 @@ class MotionCaptureSensor(LeafSystem):
     def _occluded(self, t: float) -> bool:
         return any(start <= t <= end for start, end in self._occlusions)
 
+    def _dropped(self, t: float) -> bool:
+        """Whether a frame at ``t`` falls in a periodic dropout (VisionConfig)."""
+        period, duration, phase = self._dropout
+        return (t - phase) % period < duration and t >= phase
+
     def _calc_frames(self, context, output) -> None:
         t = context.get_time()
         rate = self._rate
@@ -275,6 +315,8 @@ class MotionCaptureSensor(LeafSystem):
         for index in range(max(oldest, 0), newest + 1):
             t_k = index / rate
             if self._occlusions and self._occluded(t_k):
+                continue
+            if self._dropout is not None and self._dropped(t_k):
                 continue
             offset = step_now - math.ceil(t_k / self._dt - 1e-9)
             if not 0 <= offset <= self.history:
@@ -304,6 +346,12 @@ class MotionCaptureSensor(LeafSystem):
                     self._plant.SetPositions(context, x[: self._nq])
                 pose = _pose6_list(self._plant.EvalBodyPoseInWorld(context, body) @ X_BF)
             rows.append([p + n for p, n in zip(pose, noise)])
+        jumps = self._delays.outlier(index)
+        if jumps is not None:
+            for row, jump in zip(rows, jumps.tolist()):
+                row[0] += jump[0]
+                row[1] += jump[1]
+                row[2] += jump[2]
         return MocapFrame(index, t_k, t_k + self._delays.delay(index), rows)
 
 
@@ -324,7 +372,8 @@ def _free_body_pose6(q7: list) -> list:
 ESTIMATE_LAYOUT = {
     "t_query": 0,  # tick time of the estimate [s]
     "pose": slice(1, 7),  # CAF prediction at t_query [m, rad] (NaN before any sample)
-    "stale": 7,  # 1 when no sample for max_age (or fewer than 3 samples), else 0
+    "stale": 7,  # 1 when no sample for max_age, fewer than 3 samples or a non-finite
+    # prediction, else 0
     "age": 8,  # t_query - receive time of the newest sample [s] (inf before any)
     "samples": 9,  # samples in the filter [-]
     "raw_t_arrival": 10,  # receive time of the newest received raw sample [s]
@@ -347,13 +396,18 @@ class _FilterBank:
     mutating it, and only when something changed.
     """
 
-    __slots__ = ("filters", "last_index", "in_flight")
+    __slots__ = ("filters", "last_index", "in_flight", "rejected_run", "rejected")
 
-    def __init__(self, filters, last_index: int, in_flight: tuple):
+    def __init__(self, filters, last_index: int, in_flight: tuple,
+                 rejected_run: tuple | None = None, rejected: tuple | None = None):
         self.filters = tuple(filters)
         # Index of the newest frame taken from the sensor, and the frames still in flight.
         self.last_index = last_index
         self.in_flight = in_flight
+        # Per filter: samples rejected as outliers in a row, and in total.
+        zeros = (0,) * len(self.filters)
+        self.rejected_run = zeros if rejected_run is None else tuple(rejected_run)
+        self.rejected = zeros if rejected is None else tuple(rejected)
 
     def __deepcopy__(self, memo):
         return self
@@ -410,6 +464,11 @@ class CafEstimator(LeafSystem):
                 context.get_discrete_state(group).value()[index]),
             prerequisites_of_calc={self.xd_ticket()})
 
+    def rejected_samples(self, context) -> dict:
+        """Samples rejected as outliers so far, per estimated body (``filter.outlier_gate``)."""
+        bank = context.get_abstract_state(self._bank_index).get_value()
+        return dict(zip(self.body_names, bank.rejected))
+
     def _tick(self, context, state) -> None:
         # ``state`` starts as a copy of the context's state (Drake's contract for
         # unrestricted updates), so only what changes is written.
@@ -429,14 +488,25 @@ class CafEstimator(LeafSystem):
             filters = [f.copy() for f in bank.filters]
         else:
             filters = bank.filters
+        run, rejected = list(bank.rejected_run), list(bank.rejected)
+        gate = self._config.outlier_gate
+        for j, (i, filt) in enumerate(zip(self._columns, filters)):
+            for frame in new:
+                row = frame.rows[i]
+                if gate > 0 and len(filt) >= 3 and run[j] < self._config.outlier_max_rejections:
+                    predicted, _ = filt.predict_values(frame.t_arrival)
+                    if math.dist(predicted[:3], row[:3]) > gate:
+                        run[j] += 1
+                        rejected[j] += 1
+                        continue
+                run[j] = 0
+                filt.add_values(frame.t_arrival, row)
         if new or last_index != bank.last_index:
             state.get_mutable_abstract_state(self._bank_index).set_value(
-                _FilterBank(filters, last_index, in_flight))
+                _FilterBank(filters, last_index, in_flight, run, rejected))
         for i, filt, group in zip(self._columns, filters, self._groups):
             vector = state.get_mutable_discrete_state(group)
             if new:
-                for frame in new:
-                    filt.add_values(frame.t_arrival, frame.rows[i])
                 newest = new[-1]
                 raw = [newest.t_arrival, newest.t_sample, *newest.rows[i]]
             else:
@@ -444,7 +514,9 @@ class CafEstimator(LeafSystem):
             count = len(filt)
             if count >= 3:
                 pose, age = filt.predict_values(t)
-                head = [t, *pose, float(age > filt.max_age), age, count]
+                # Stale: no sample for max_age, or a non-finite prediction.
+                stale = age > filt.max_age or not math.isfinite(sum(pose))
+                head = [t, *pose, float(stale), age, count]
             else:
                 age = t - filt.newest_time if count else math.inf
                 if raw is None:

@@ -26,6 +26,35 @@ IdealVision:
     position_noise_std: 0.0
     orientation_noise_std: 0.0
 
+# --- Vision faults (issue 12): the Default station with one motion-capture fault each.
+# `drake-slide regrasp --scenario NAME` runs the loop under it; the estimator flags
+# stale data (no sample for filter.max_age) and the executor refuses to measure (and so
+# to replan) from stale data; outliers are gated by filter.outlier_gate.
+
+# Markers lost for 50 ms every 0.5 s (seeded phase): the CAF extrapolates, stale at the
+# end of each dropout.
+VisionDropout50ms:
+  vision: {dropout_period: 0.5, dropout_duration: 0.05}
+
+# Markers lost for 200 ms every 1 s: four times filter.max_age, stale for ~150 ms each.
+VisionDropout200ms:
+  vision: {dropout_period: 1.0, dropout_duration: 0.2}
+
+# A few 5 cm jumps of the tracked position (p = 0.001 per frame and body: ~4 per body in
+# a 3-iteration run), rejected by a 2 cm gate around the CAF's prediction.
+VisionOutliers:
+  vision: {outlier_probability: 0.001, outlier_magnitude: 0.05}
+  filter: {outlier_gate: 0.02}
+
+# The same outliers with no gate (the thesis' filter): what the gate buys.
+VisionOutliersNoGate:
+  vision: {outlier_probability: 0.001, outlier_magnitude: 0.05}
+
+# Frequent 20 ms delay spikes: one frame in ten held up by 20 ms (Sec. 3.2.1 saw them
+# rarely, "up to ~20 ms").
+VisionDelaySpikes:
+  vision: {spike_probability: 0.1, spike_delay_min: 0.02, spike_delay_max: 0.02}
+
 # A finer pad mesh (slower; for checking that results do not depend on the mesh).
 FinePatch:
   contact:
@@ -73,11 +102,17 @@ OneOfEverything:
     orientation_noise_std: 0.003
     occlusions:
       - {start: 0.05, end: 0.06}
+    dropout_period: 0.5
+    dropout_duration: 0.01
+    outlier_probability: 0.001
+    outlier_magnitude: 0.04
   filter:
     period: 0.001
     m: 12
     n: 8
     max_age: 0.04
+    outlier_gate: 0.03
+    outlier_max_rejections: 2
     estimate_hand: true
   executor:
     initial_settle_time: 0.02
