@@ -14,10 +14,12 @@ YAML (``pydrake.common.yaml``; unknown keys are errors). Units are SI.
 
 import dataclasses
 import math
+import typing
 from pathlib import Path
 from typing import TypeVar
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from drake_slide.checks import as_float_array, check_in_range, check_positive, check_spd
@@ -26,8 +28,10 @@ __all__ = [
     "ArmLimits",
     "PinchGraspParams",
     "SpringGraspParams",
+    "check_yaml_fields",
     "dump_params",
     "load_params",
+    "parse_yaml",
 ]
 
 
@@ -226,20 +230,146 @@ class SpringGraspParams:
 T = TypeVar("T")
 
 
+# --- YAML checks before pydrake's loader (shared with the stations' scenarios) ---------
+
+def _fields_of(schema) -> dict[str, object] | None:
+    """Field name -> type of a dataclass or Drake config struct (None for leaves)."""
+    if dataclasses.is_dataclass(schema):
+        hints = typing.get_type_hints(schema)
+        return {f.name: hints[f.name] for f in dataclasses.fields(schema)}
+    fields = getattr(schema, "__fields__", None)
+    if fields is not None:
+        return {f.name: f.type for f in fields}
+    return None
+
+
+_NUMBER_TYPES = (int, float)
+
+
+def _describe(schema) -> str:
+    if schema is float:
+        return "a number"
+    if schema is int:
+        return "an integer"
+    if schema is bool:
+        return "true or false"
+    if schema is str:
+        return "a string"
+    if schema is np.ndarray:
+        return "a list of numbers (or of lists of numbers)"
+    if typing.get_origin(schema) is list:
+        return "a list"
+    return f"a mapping of {getattr(schema, '__name__', schema)} fields"
+
+
+def _is_number(node) -> bool:
+    """A YAML number: PyYAML (YAML 1.1) reads ``1e9`` as a string, Drake's loader (YAML
+    1.2) as a float, so strings that parse as floats count."""
+    if isinstance(node, bool):
+        return False
+    if isinstance(node, _NUMBER_TYPES):
+        return True
+    if isinstance(node, str):
+        try:
+            float(node)
+        except ValueError:
+            return False
+        return True
+    return False
+
+
+def _is_numeric_list(node) -> bool:
+    """A list of numbers, or of such lists (a matrix)."""
+    return isinstance(node, list) and all(
+        _is_number(v) or _is_numeric_list(v) for v in node)
+
+
+def _type_ok(node, schema) -> bool:
+    """Whether the YAML value ``node`` can be a ``schema`` (leaf types only)."""
+    if schema is bool:
+        return isinstance(node, bool)
+    if schema is int:
+        return isinstance(node, int) and not isinstance(node, bool)
+    if schema is float:
+        return _is_number(node)
+    if schema is str:
+        return isinstance(node, str)
+    if schema is np.ndarray:
+        return _is_numeric_list(node)
+    if typing.get_origin(schema) is list:
+        return isinstance(node, list)
+    if _fields_of(schema) is not None:
+        return isinstance(node, dict)
+    return True  # other types (unions, enums): left to pydrake's loader
+
+
+def check_yaml_fields(node, schema, path: str = "", *, what: str = "parameter") -> None:
+    """Raise ``ValueError`` for a key that is not a field of the dataclass ``schema``
+    (listing the valid fields) or a value of the wrong type (naming the field, the value
+    and the type wanted), before pydrake's loader sees the YAML (it would assert)."""
+    if path and not _type_ok(node, schema):
+        shown = repr(node) if len(repr(node)) <= 60 else repr(node)[:57] + "..."
+        raise ValueError(f"{what} field '{path}' = {shown} breaks '{_describe(schema)}'")
+    fields = _fields_of(schema)
+    if fields is None or not isinstance(node, dict):
+        origin = typing.get_origin(schema)
+        if origin is list and isinstance(node, list):
+            (item,) = typing.get_args(schema)
+            for i, entry in enumerate(node):
+                check_yaml_fields(entry, item, f"{path}[{i}]", what=what)
+        return
+    for key, value in node.items():
+        if key not in fields:
+            where = f"'{path}.{key}'" if path else f"'{key}'"
+            raise ValueError(
+                f"{what} key {where} is not a field of {schema.__name__}; valid fields "
+                f"are: {sorted(fields)}"
+            )
+        check_yaml_fields(value, fields[key], f"{path}.{key}" if path else key, what=what)
+
+
+def parse_yaml(text: str, what: str):
+    """``yaml.safe_load`` with syntax errors as one-line ``ValueError``s naming ``what``."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+        raise ValueError(f"{what} is not valid YAML{where}: {problem}") from None
+
+
 def load_params(schema: type[T], *, filename: str | Path | None = None, data: str | None = None,
                 child_name: str | None = None) -> T:
     """Load a parameter dataclass from YAML, starting from its defaults, and validate it.
 
-    Exactly one of ``filename`` or ``data`` is given. Unknown keys raise ``RuntimeError``
-    from pydrake naming them; out-of-range values raise ``ValueError``.
+    Exactly one of ``filename`` or ``data`` is given. YAML syntax errors, unknown keys
+    (listing the valid fields), values of the wrong type and out-of-range values raise
+    ``ValueError`` naming the file or text, the field and the rule.
     """
     if (filename is None) == (data is None):
         raise ValueError("load_params needs exactly one of filename= or data=")
-    kwargs = dict(schema=schema, defaults=schema(), child_name=child_name)
+    what = "YAML text"
     if filename is not None:
-        result = yaml_load_typed(filename=str(filename), **kwargs)
-    else:
-        result = yaml_load_typed(data=data, **kwargs)
+        path = Path(filename)
+        what = f"YAML file {path}"
+        if path.is_dir():
+            raise ValueError(f"{what} is a folder, not a file")
+        if not path.is_file():
+            raise ValueError(f"{what} does not exist")
+        try:
+            data = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as err:
+            raise ValueError(f"{what} is not UTF-8 text ({err.reason} at byte "
+                             f"{err.start})") from None
+    node = parse_yaml(data, what)
+    if child_name is not None:
+        node = node.get(child_name) if isinstance(node, dict) else None
+    if node is not None and not isinstance(node, dict):
+        raise ValueError(f"{what} breaks 'a YAML mapping of {schema.__name__} fields'")
+    check_yaml_fields(node or {}, schema, "", what=schema.__name__)
+    kwargs = dict(schema=schema, defaults=schema(), child_name=child_name)
+    result = yaml_load_typed(data=data, **kwargs)
     result.validate()
     return result
 

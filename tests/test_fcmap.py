@@ -159,7 +159,7 @@ def test_configuration_yaml_round_trip():
     again = load_params(SpringRegraspConfig, data=dump_params(config))
     np.testing.assert_allclose(again.goal, [0.06, 0.04], err_msg="goal")
     assert again.kappa == 0.7 and again.extruded_object == config.extruded_object
-    with pytest.raises(RuntimeError, match="no_such_field"):
+    with pytest.raises(ValueError, match="no_such_field"):
         load_params(SpringRegraspConfig, data="no_such_field: 1")
 
 

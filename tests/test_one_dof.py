@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from drake_slide import one_dof
 from drake_slide.app import cli
+from drake_slide.app.outputs import MARKER
 from drake_slide.one_dof import (
     AccelerationSchedule,
     check_theorem1,
@@ -579,7 +580,7 @@ def test_cli_writes_summary_and_figures(tmp_path, capsys):
                                err_msg="nominal execution reaches d_goal")
     on_disk = json.loads((tmp_path / "summary.json").read_text())
     assert on_disk == summary
-    names = sorted(p.name for p in tmp_path.iterdir())
+    names = sorted(p.name for p in tmp_path.iterdir() if p.name != MARKER)
     assert names == sorted(summary["files"]), "no temporary files left behind"
     for name in summary["files"][1:]:
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name

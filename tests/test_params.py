@@ -142,8 +142,8 @@ def test_yaml_child_name():
     ],
 )
 def test_yaml_unknown_key_raises_naming_it(schema, data, key):
-    # pydrake raises RuntimeError ("The fields ['<key>'] were unknown to the schema").
-    with pytest.raises(RuntimeError, match=key):
+    # Checked before pydrake's loader: a ValueError naming the key and the valid fields.
+    with pytest.raises(ValueError, match=f"'{key}' is not a field of {schema.__name__}"):
         load_params(schema, data=data)
 
 

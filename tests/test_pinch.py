@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
 from drake_slide.app.commands.limit_surface import agreement, cor_grid, quadrature_convergence
+from drake_slide.app.outputs import MARKER
 from drake_slide.limit_surface import limit_surface_wrench
 from drake_slide.params import PinchGraspParams
 from drake_slide.pinch import (
@@ -470,7 +471,7 @@ def test_limit_surface_cli_writes_the_report(tmp_path, capsys):
     out = tmp_path / "ls"
     assert cli.main(["limit-surface", "--out", str(out), "--json", "--gammas", "2"]) == 0
     printed = json.loads(capsys.readouterr().out)
-    files = sorted(p.name for p in out.iterdir())
+    files = sorted(p.name for p in out.iterdir() if p.name != MARKER)
     assert files == sorted(["summary.json", "figB3_numeric_vs_ellipsoid.png",
                             "figB4_cor_on_y_axis.png", "fig4_7_four_finger_gls.png"])
     summary = json.loads((out / "summary.json").read_text())

@@ -173,7 +173,10 @@ def test_caf_estimate_is_closer_to_the_truth_than_the_newest_raw_sample(moving_r
 
 
 def test_no_vision_for_max_age_is_flagged_stale_and_extrapolated():
-    scenario = load_scenario(scenario_text="{vision: {occlusions: [{start: 0.1, end: 0.25}]}}")
+    # The executor waits executor.max_stale_wait for fresh data: 50 ms here, so that a
+    # measurement at 0.2 s is still inside the occlusion when it gives up.
+    scenario = load_scenario(scenario_text="{vision: {occlusions: [{start: 0.1, end: 0.25}]}, "
+                             "executor: {max_stale_wait: 0.05}}")
     executor = StationExecutor(scenario=scenario)
     executor._advance(0.2)  # 100 ms into the occlusion
     estimate = executor.station.diagram.GetOutputPort("object.estimate").Eval(
@@ -182,7 +185,7 @@ def test_no_vision_for_max_age_is_flagged_stale_and_extrapolated():
     assert estimate[ESTIMATE_LAYOUT["age"]] > scenario.filter.max_age
     assert np.all(np.isfinite(estimate[ESTIMATE_LAYOUT["pose"]])), "no extrapolated pose"
     with pytest.raises(VisionStaleError, match="max_age"):
-        executor.measure_relative_pose()  # waits max_age (to 0.25 s): still occluded
+        executor.measure_relative_pose()  # waits 50 ms (to 0.25 s): still occluded
     executor._advance(0.3)
     r = executor.measure_relative_pose()  # fresh data again
     np.testing.assert_allclose(r[:2], scenario.initial.grasp.r_f_B[:2], atol=3e-3)

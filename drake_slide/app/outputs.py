@@ -96,10 +96,14 @@ def _check_creatable(option: str, path: Path, what: str) -> None:
 
 
 def _is_own_set(folder: Path) -> bool:
-    entries = list(folder.iterdir())
+    """Whether ``folder`` is an earlier output set: it has the marker, or (sets written
+    before the marker existed) a summary.json and only files of the kinds the commands
+    write."""
     if (folder / MARKER).is_file():
         return True
-    return all(e.is_file() and e.suffix in _OWN_SUFFIXES for e in entries)
+    entries = list(folder.iterdir())
+    return (folder / "summary.json").is_file() and all(
+        e.is_file() and e.suffix in _OWN_SUFFIXES for e in entries)
 
 
 def check_output_dir(path, option: str = "--out") -> Path:

@@ -438,8 +438,7 @@ class CafEstimator(LeafSystem):
         self._columns = [list(body_names).index(name) for name in estimated]
         self._config = config
         self.frames_input = self.DeclareAbstractInputPort("frames", AbstractValue.Make(()))
-        filters = [ConstantAccelerationFilter(n=config.n, m=config.m, max_age=config.max_age)
-                   for _ in self.body_names]
+        filters = [self._new_filter() for _ in self.body_names]
         self._bank_index = self.DeclareAbstractState(
             AbstractValue.Make(_FilterBank(filters, -1, ())))
         initial = np.full(_ESTIMATE_SIZE, np.nan)
@@ -463,6 +462,10 @@ class CafEstimator(LeafSystem):
             lambda context, out: out.SetFromVector(
                 context.get_discrete_state(group).value()[index]),
             prerequisites_of_calc={self.xd_ticket()})
+
+    def _new_filter(self) -> ConstantAccelerationFilter:
+        c = self._config
+        return ConstantAccelerationFilter(n=c.n, m=c.m, max_age=c.max_age)
 
     def rejected_samples(self, context) -> dict:
         """Samples rejected as outliers so far, per estimated body (``filter.outlier_gate``)."""
@@ -493,12 +496,16 @@ class CafEstimator(LeafSystem):
         for j, (i, filt) in enumerate(zip(self._columns, filters)):
             for frame in new:
                 row = frame.rows[i]
-                if gate > 0 and len(filt) >= 3 and run[j] < self._config.outlier_max_rejections:
+                if gate > 0 and len(filt) >= 3:
                     predicted, _ = filt.predict_values(frame.t_arrival)
                     if math.dist(predicted[:3], row[:3]) > gate:
-                        run[j] += 1
-                        rejected[j] += 1
-                        continue
+                        if run[j] < self._config.outlier_max_rejections:
+                            run[j] += 1
+                            rejected[j] += 1
+                            continue
+                        # Too many in a row: the body really moved; restart the filter
+                        # from this sample (the older ones no longer describe it).
+                        filt = filters[j] = self._new_filter()
                 run[j] = 0
                 filt.add_values(frame.t_arrival, row)
         if new or last_index != bank.last_index:

@@ -42,6 +42,7 @@ from hardware_sim.pinch.clearance import ClearanceChecker
 from hardware_sim.pinch.scenario import Scenario
 from hardware_sim.pinch.station import Station, build_station, planar_pose, write_replay
 from planning.pinch.executor import ExecutionResult
+from planning.pinch.iterate import MeasurementUnavailable
 from planning.pinch.plan import DynamicRegraspPlan
 
 __all__ = ["StationExecutor", "VisionStaleError", "check_joint_limits"]
@@ -50,7 +51,7 @@ _JOINT_NAMES = (1, 4, 6)
 _TWO_PI = 2.0 * math.pi
 
 
-class VisionStaleError(RuntimeError):
+class VisionStaleError(MeasurementUnavailable):
     """The motion capture has not delivered a sample for longer than the filter's max_age."""
 
 
@@ -190,22 +191,27 @@ class StationExecutor:
         """Measured r_f^B [m, m, rad]: vision + CAF for the object, encoders + FK for the hand.
 
         When the filter flags its estimate stale, the executor holds still for up to
-        ``filter.max_age`` more for fresh data; still stale raises :class:`VisionStaleError`.
+        ``executor.max_stale_wait`` for fresh data; still stale raises
+        :class:`VisionStaleError` (the loop then stops rather than replan from it).
         The angle is continuous with the previous measurement (not wrapped).
         """
         if self._lost is not None:
             raise RuntimeError(f"no object in the grasp: it left at t = {self._lost[0]:.3f} s "
                                f"({self._lost[1]})")
         estimate = self._estimate()
-        if estimate[ESTIMATE_LAYOUT["stale"]] > 0.5:
-            self._advance(self.time + self.scenario.filter.max_age)
+        waited, wait = 0.0, self.scenario.executor.max_stale_wait
+        while estimate[ESTIMATE_LAYOUT["stale"]] > 0.5 and waited < wait - 1e-12:
+            step = min(self.scenario.filter.max_age, wait - waited)
+            self._advance(self.time + step)
+            waited += step
             estimate = self._estimate()
-            if estimate[ESTIMATE_LAYOUT["stale"]] > 0.5:
-                raise VisionStaleError(
-                    f"vision is stale: the newest sample is {estimate[ESTIMATE_LAYOUT['age']]:.3f}"
-                    f" s old at t = {self.time:.3f} s, which breaks 'age <= filter.max_age = "
-                    f"{self.scenario.filter.max_age:g} s' (occluded markers?)"
-                )
+        if estimate[ESTIMATE_LAYOUT["stale"]] > 0.5:
+            raise VisionStaleError(
+                f"vision is stale: the newest sample is {estimate[ESTIMATE_LAYOUT['age']]:.3f}"
+                f" s old at t = {self.time:.3f} s after waiting {waited:.3f} s, which breaks "
+                f"'age <= filter.max_age = {self.scenario.filter.max_age:g} s' (occluded "
+                "markers?)"
+            )
         pose = estimate[ESTIMATE_LAYOUT["pose"]]
         q_object = np.array([pose[0], pose[1], pose[5]])
         q = self.station.plant.GetPositions(self.station.plant_context(

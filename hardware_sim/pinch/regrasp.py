@@ -210,6 +210,8 @@ def _failed(run: RegraspRun) -> str | None:
             return f"planning failed at iteration {record.index}: {record.plan_reason}"
         if record.execution is not None and not record.execution.success:
             return f"execution failed at iteration {record.index}: {record.execution.reason}"
+    if run.report.stopped_because.startswith("no fresh measurement"):
+        return run.report.stopped_because
     return None
 
 

@@ -27,16 +27,15 @@ the rate limits allow, 0.28-0.47 on the default run), so the planned slides do s
 # nested dataclasses from dataclasses.fields(), which must be real types, not strings.
 import dataclasses
 import math
-import typing
 import warnings
 from pathlib import Path
 
 import numpy as np
-import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_slide.checks import as_float_array, check_in_range, check_positive
+from drake_slide.params import check_yaml_fields, parse_yaml
 
 __all__ = [
     "ContactConfig",
@@ -344,6 +343,9 @@ class ExecutorConfig:
     min_clearance: float = 0.005
     # Sample period of that check [s].
     clearance_check_period: float = 0.01
+    # Longest hold for fresh vision when a measurement finds the estimate stale (a
+    # dropout), in steps of filter.max_age [s]; still stale then, the loop stops.
+    max_stale_wait: float = 0.5
 
     def validate(self, path: str) -> None:
         # Holds are bounded by MAX_HOLD (each simulated second costs ~1 s of CPU); the
@@ -362,6 +364,7 @@ class ExecutorConfig:
         check_in_range(f"{path}.min_clearance", self.min_clearance, 0.0, 0.5)
         check_in_range(f"{path}.clearance_check_period", self.clearance_check_period,
                        1e-4, 1.0)
+        check_in_range(f"{path}.max_stale_wait", self.max_stale_wait, 0.0, MAX_HOLD)
 
 
 @dataclasses.dataclass
@@ -462,17 +465,6 @@ class Scenario:
 MAX_SCENARIO_TEXT = 100_000
 
 
-def _fields_of(schema) -> dict[str, object] | None:
-    """Field name -> type of a dataclass or Drake config struct (None for leaves)."""
-    if dataclasses.is_dataclass(schema):
-        hints = typing.get_type_hints(schema)
-        return {f.name: hints[f.name] for f in dataclasses.fields(schema)}
-    fields = getattr(schema, "__fields__", None)
-    if fields is not None:
-        return {f.name: f.type for f in fields}
-    return None
-
-
 def check_plant_tolerances(config: MultibodyPlantConfig) -> None:
     """Range checks of the plant's tolerances before Drake sees them (Drake aborts)."""
     check_in_range("plant_config.stiction_tolerance", config.stiction_tolerance, 0.0, 1.0,
@@ -492,94 +484,12 @@ def check_angle_deg(name: str, value: float) -> None:
                       "are in degrees in the scenario YAML", stacklevel=3)
 
 
-_NUMBER_TYPES = (int, float)
-
-
-def _describe(schema) -> str:
-    if schema is float:
-        return "a number"
-    if schema is int:
-        return "an integer"
-    if schema is bool:
-        return "true or false"
-    if schema is str:
-        return "a string"
-    if schema is np.ndarray:
-        return "a list of numbers"
-    if typing.get_origin(schema) is list:
-        return "a list"
-    return f"a mapping of {getattr(schema, '__name__', schema)} fields"
-
-
-def _is_number(node) -> bool:
-    """A YAML number: PyYAML (YAML 1.1) reads ``1e9`` as a string, Drake's loader (YAML
-    1.2) as a float, so strings that parse as floats count."""
-    if isinstance(node, bool):
-        return False
-    if isinstance(node, _NUMBER_TYPES):
-        return True
-    if isinstance(node, str):
-        try:
-            float(node)
-        except ValueError:
-            return False
-        return True
-    return False
-
-
-def _type_ok(node, schema) -> bool:
-    """Whether the YAML value ``node`` can be a ``schema`` (leaf types only)."""
-    if schema is bool:
-        return isinstance(node, bool)
-    if schema is int:
-        return isinstance(node, int) and not isinstance(node, bool)
-    if schema is float:
-        return _is_number(node)
-    if schema is str:
-        return isinstance(node, str)
-    if schema is np.ndarray:
-        return isinstance(node, list) and all(_is_number(v) for v in node)
-    if typing.get_origin(schema) is list:
-        return isinstance(node, list)
-    if _fields_of(schema) is not None:
-        return isinstance(node, dict)
-    return True  # other types (unions, enums): left to pydrake's loader
-
-
 def _check_keys(node, schema, path: str) -> None:
-    """Raise ``ValueError`` for a key that is not a field (listing the valid fields) or a
-    value of the wrong type (naming the field, the value and the type wanted), before
-    pydrake's loader sees the text (it would assert or abort)."""
-    if path and not _type_ok(node, schema):
-        shown = repr(node) if len(repr(node)) <= 60 else repr(node)[:57] + "..."
-        raise ValueError(f"scenario field '{path}' = {shown} breaks '{_describe(schema)}'")
-    fields = _fields_of(schema)
-    if fields is None or not isinstance(node, dict):
-        origin = typing.get_origin(schema)
-        if origin is list and isinstance(node, list):
-            (item,) = typing.get_args(schema)
-            for i, entry in enumerate(node):
-                _check_keys(entry, item, f"{path}[{i}]")
-        return
-    for key, value in node.items():
-        if key not in fields:
-            where = f"'{path}.{key}'" if path else f"'{key}'"
-            raise ValueError(
-                f"scenario key {where} is not a field of {schema.__name__}; valid fields "
-                f"are: {sorted(fields)}"
-            )
-        _check_keys(value, fields[key], f"{path}.{key}" if path else key)
+    check_yaml_fields(node, schema, path, what="scenario")
 
 
 def _parse_yaml(text: str, what: str):
-    """``yaml.safe_load`` with syntax errors as one-line ``ValueError``s naming ``what``."""
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
-        raise ValueError(f"{what} is not valid YAML{where}: {problem}") from None
+    return parse_yaml(text, what)
 
 
 def default_scenario_file() -> Path:

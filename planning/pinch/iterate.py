@@ -27,9 +27,15 @@ __all__ = [
     "AnalyticExecutor",
     "IterationRecord",
     "IterationReport",
+    "MeasurementUnavailable",
     "iterate_regrasp",
     "pose_error",
 ]
+
+
+class MeasurementUnavailable(RuntimeError):
+    """An executor cannot measure the grasp now (e.g. its vision is stale): the loop stops
+    instead of replanning from stale data."""
 
 
 def pose_error(r, r_goal) -> np.ndarray:
@@ -133,7 +139,9 @@ def iterate_regrasp(
     ``planner(r_init, r_goal, **planner_kwargs)`` defaults to
     :func:`planning.pinch.regrasp_program.plan_dynamic_regrasp`. The loop stops early when
     the measured grasp is within ``stop_tolerance`` of the goal (nothing left to plan),
-    when planning fails (the record says why) or when an execution fails.
+    when planning fails (the record says why), when an execution fails, or when the
+    executor cannot measure (:class:`MeasurementUnavailable`: no replanning from stale
+    data).
     """
     if not isinstance(executor, RegraspExecutor):
         raise ValueError(f"executor = {executor!r} does not implement RegraspExecutor")
@@ -146,7 +154,12 @@ def iterate_regrasp(
     records = []
     stopped = f"completed {iterations} iterations"
     for k in range(iterations):
-        r_meas = np.asarray(executor.measure_relative_pose(), float)
+        try:
+            r_meas = np.asarray(executor.measure_relative_pose(), float)
+        except MeasurementUnavailable as error:
+            stopped = (f"no fresh measurement before iteration {k}, not replanning from stale "
+                       f"data: {error}")
+            break
         r_true = getattr(executor, "true_relative_pose", lambda: None)()
         err = pose_error(r_meas, r_goal)
         if math.hypot(err[0], err[1]) < stop_tolerance[0] and abs(err[2]) < stop_tolerance[1]:
@@ -165,7 +178,15 @@ def iterate_regrasp(
                                            np.zeros(3), None, None, None))
             stopped = f"planning failed at iteration {k}"
             break
-        result = executor.execute(plan)
+        try:
+            result = executor.execute(plan)
+        except MeasurementUnavailable as error:  # executed, but its end cannot be measured
+            r_end_true = getattr(executor, "true_relative_pose", lambda: None)()
+            records.append(IterationRecord(k, r_meas, r_true, True, plan.reason, planning_time,
+                                           plan.phase_times, None, None, r_end_true, plan))
+            stopped = (f"no fresh measurement after iteration {k}, not replanning from stale "
+                       f"data: {error}")
+            break
         r_end_true = result.final_r_f_B_true
         records.append(IterationRecord(
             k, r_meas, r_true, True, plan.reason, planning_time, plan.phase_times, result,

@@ -138,16 +138,25 @@ def load_plan(path: str | Path) -> DynamicRegraspPlan:
     summing to the plan's duration, ``r_init`` / ``r_goal`` equal to r_f^B at the ends.
     Every error is a ``ValueError`` naming the file."""
     import zipfile
+    import zlib
 
     path = Path(path)
     if path.is_dir():
         raise ValueError(f"plan file {path} is a folder, not a .npz file")
     if not path.is_file():
         raise ValueError(f"plan file {path} does not exist")
+    damaged = (zipfile.BadZipFile, EOFError, OSError, UnicodeDecodeError, zlib.error)
     try:
-        with np.load(path, allow_pickle=False) as data:
+        data = np.load(path, allow_pickle=False)
+    except (*damaged, ValueError) as err:  # ValueError: not a zip (numpy tries pickle)
+        raise ValueError(f"plan file {path} is not a readable .npz plan "
+                         f"({type(err).__name__})") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise ValueError(f"plan file {path} holds one array, not a .npz plan")
+    try:
+        with data:
             return _load_plan(path, data)
-    except (zipfile.BadZipFile, EOFError, OSError, UnicodeDecodeError) as err:
+    except damaged as err:  # a damaged member, found when it is read
         raise ValueError(f"plan file {path} is not a readable .npz plan "
                          f"({type(err).__name__}: {err})") from None
     except RuntimeError as err:  # the parameters' YAML (pydrake)

@@ -124,6 +124,7 @@ OneOfEverything:
     grasp_check_period: 0.01
     min_clearance: 0.004
     clearance_check_period: 0.02
+    max_stale_wait: 0.2
   visualization:
     meshcat: false
     replay_html: ""
