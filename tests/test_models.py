@@ -7,41 +7,24 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ForceElementIndex, PrismaticSpring
+from reference import wam_dh_frames
 
 from drake_slide.params import PinchGraspParams
 from drake_slide.resources import models_dir
-from hardware_sim.common import model_sources
-from hardware_sim.common.models import (
+from hardware_sim.common import model_sources as wam_sources
+from hardware_sim.common.models import PLANAR_HOLD, WAM_URL, make_parser, planar_wam_positions
+from hardware_sim.pinch import model_sources
+from hardware_sim.pinch.models import (
     EXACT_LINK_LENGTHS,
     GRIPPER_URL,
     OBJECT_URL,
-    PLANAR_HOLD,
-    WAM_URL,
     add_station_models,
     exact_arm3r,
-    make_parser,
-    planar_wam_positions,
 )
 from planning.pinch.arm3r import Arm3R
 
-# Spong DH table (a, alpha, d) of the WAM manual, written out independently of the models.
-_DH = [
-    (0.0, -math.pi / 2, 0.0), (0.0, math.pi / 2, 0.0), (0.045, -math.pi / 2, 0.55),
-    (-0.045, math.pi / 2, 0.0), (0.0, -math.pi / 2, 0.30), (0.0, math.pi / 2, 0.0),
-    (0.0, 0.0, 0.06),
-]
 PLANE_HEIGHT = 0.9
 
-
-def _dh_frames(q):
-    x = np.eye(4)
-    frames = [x]
-    for qi, (a, alpha, d) in zip(q, _DH):
-        ct, st, ca, sa = np.cos(qi), np.sin(qi), np.cos(alpha), np.sin(alpha)
-        x = x @ np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
-                          [0, sa, ca, d], [0, 0, 0, 1]])
-        frames.append(x)
-    return frames
 
 
 @pytest.fixture(scope="module")
@@ -66,12 +49,14 @@ def test_every_model_loads_alone_and_has_valid_inertias(url):
 
 
 def test_committed_model_files_are_the_generator_output():
-    # The numbers in models/*.sdf are derived in hardware_sim/model_sources.py; a hand edit
-    # of a file (or a generator change without regenerating) would silently diverge.
-    for name, text in model_sources.generate_models().items():
+    # The numbers in models/*.sdf are derived in the generators; a hand edit of a file
+    # (or a generator change without regenerating) would silently diverge.
+    models = {**wam_sources.generate_models(), **model_sources.generate_models()}
+    for name, text in models.items():
         committed = (models_dir() / name).read_text()
-        assert committed == text, f"models/{name} differs from the generator: rerun " \
-                                  "python -m hardware_sim.common.model_sources"
+        assert committed == text, (
+            f"models/{name} differs from the generator: rerun python -m "
+            "hardware_sim.regenerate_models")
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -101,7 +86,7 @@ def test_planar_wam_matches_the_3r_model_with_exact_dh_lengths(station_plant, se
                                err_msg="pad normal is not vertical")
     assert X_WF.translation()[2] == pytest.approx(PLANE_HEIGHT, abs=1e-12), "plane height"
     # Independent check of the link frames against the DH table.
-    frames = _dh_frames(planar_wam_positions(q146))
+    frames = wam_dh_frames(planar_wam_positions(q146))
     for i in range(1, 8):
         X = plant.GetBodyByName(f"wam_link{i}", models.wam).EvalPoseInWorld(context)
         expected = RigidTransform([0, 0, PLANE_HEIGHT]).GetAsMatrix4() @ frames[i]
@@ -133,10 +118,10 @@ def test_wam_limits_masses_and_coms_follow_the_sources(station_plant):
         body = plant.GetBodyByName(f"wam_link{i}", models.wam)
         assert body.default_mass() == pytest.approx(libbarrett_masses[i - 1]), f"link {i}"
         com = body.default_spatial_inertia().get_com()
-        np.testing.assert_allclose(com, model_sources.LINK_COMS[i - 1], atol=1e-12,
+        np.testing.assert_allclose(com, wam_sources.LINK_COMS[i - 1], atol=1e-12,
                                    err_msg=f"link {i} COM (libbarrett, DH frame)")
     # The planar configuration is inside the limits.
-    for joint, value in zip((2, 3, 5), PLANAR_HOLD):
+    for joint, value in zip((2, 3, 5), PLANAR_HOLD, strict=True):
         lo, hi = manual_limits[joint - 1]
         assert lo < value < hi, f"planar q{joint} = {value} outside the manual's limits"
     # The link-1 cylinder reproduces libbarrett's published link-1 diagonal Ixx, Iyy
@@ -196,3 +181,12 @@ def test_object_keeps_table_4_2_inertia_and_is_valid(station_plant):
     assert uniform < 0.5 * params.object_inertia
     assert moments[0] + moments[1] >= moments[2], "triangle inequality"
     assert body.default_spatial_inertia().IsPhysicallyValid()
+
+
+def test_every_model_file_has_a_generator():
+    from hardware_sim.regenerate_models import generate_all
+
+    generated = set(generate_all())
+    files = {path.name for path in models_dir().glob("*.sdf")}
+    assert generated == files, (f"models without a generator: {sorted(files - generated)}; "
+                                f"generated but missing: {sorted(generated - files)}")

@@ -45,18 +45,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
-    CollisionFilterDeclaration,
-    GeometrySet,
     Meshcat,
     MeshcatVisualizer,
-    MeshcatVisualizerParams,
     ProximityProperties,
-    Role,
     RoleAssign,
     SceneGraph,
 )
@@ -68,30 +63,33 @@ from pydrake.systems.primitives import (
     LogVectorOutput,
     TrajectorySource,
     VectorLogSink,
-    ZeroOrderHold,
 )
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_slide.atomic import atomic_path
 from drake_slide.params import ArmLimits, PinchGraspParams
 from drake_slide.pinch import gamma_max
 from drake_slide.planar_dynamics import relative_pose_body
-from hardware_sim.common import model_sources
+from drake_slide.units import rot2, wrap_angle
 from hardware_sim.common.controller import WamController, add_wam_controller, make_control_plant
-from hardware_sim.common.models import (
-    StationModels,
-    add_station_models,
-    exact_arm3r,
-    planar_wam_positions,
-)
+from hardware_sim.common.meshcat import add_meshcat, frame_trajectories, write_replay
+from hardware_sim.common.models import planar_wam_positions
 from hardware_sim.common.runtime import tune_allocator
-from hardware_sim.common.vision import CafEstimator, MotionCaptureSensor, TrackedBody, pose6
+from hardware_sim.common.simulator import create_simulator, exclude_collisions_within
+from hardware_sim.common.vision import (
+    CafEstimator,
+    MotionCaptureSensor,
+    TrackedBody,
+    add_motion_capture,
+    pose6,
+)
+from hardware_sim.pinch import model_sources
+from hardware_sim.pinch.models import StationModels, add_station_models, exact_arm3r
 from hardware_sim.pinch.scenario import Scenario
+from hardware_sim.pinch.slide_feedback import SlideFeedback
 
 __all__ = [
+    "REPLAY_PAD",
     "Station",
-    "add_meshcat",
-    "add_motion_capture",
     "build_bare_plant",
     "build_station",
     "check_grasp_placement",
@@ -99,21 +97,18 @@ __all__ = [
     "object_pose_in_grasp",
     "planar_pose",
     "run",
-    "write_replay",
 ]
 
 TRACKED = ("object", "hand")
+# Radius [m] round the pad centre, the gripper's mount and the object's centre that the
+# replay camera keeps in view: about half the plate's diagonal (0.12 m x 0.09 m, Table 4.2).
+REPLAY_PAD = 0.08
 
 
 def planar_pose(X: RigidTransform) -> np.ndarray:
     """[x, y, yaw] of a pose in the world plane [m, m, rad]."""
     p = X.translation()
     return np.array([p[0], p[1], RollPitchYaw(X.rotation()).yaw_angle()])
-
-
-def _rotation2(theta: float) -> np.ndarray:
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s], [s, c]])
 
 
 def check_grasp_placement(r_f_B, *, params: PinchGraspParams | None = None,
@@ -181,7 +176,7 @@ def object_pose_in_grasp(X_WF: RigidTransform, r_f_B) -> RigidTransform:
     r = np.asarray(r_f_B, dtype=float)
     q_f = planar_pose(X_WF)
     theta_o = q_f[2] - r[2]
-    p_o = q_f[:2] - _rotation2(theta_o) @ r[:2]
+    p_o = q_f[:2] - rot2(theta_o) @ r[:2]
     z = X_WF.translation()[2] + model_sources.PLATE_THICKNESS / 2
     return RigidTransform(RollPitchYaw(0.0, 0.0, theta_o), [p_o[0], p_o[1], z])
 
@@ -208,17 +203,6 @@ def _apply_contact_config(plant: MultibodyPlant, scene_graph: SceneGraph,
                 props.UpdateProperty("material", "hunt_crossley_dissipation",
                                      contact.pad_hunt_crossley_dissipation)
             scene_graph.AssignRole(plant.get_source_id(), geometry, props, RoleAssign.kReplace)
-
-
-def _filter_robot_collisions(plant: MultibodyPlant, scene_graph: SceneGraph,
-                             models: StationModels) -> None:
-    """Exclude collisions among the arm and gripper bodies (only the object collides)."""
-    geometries = GeometrySet()
-    for instance in (models.wam, models.gripper):
-        for index in plant.GetBodyIndices(instance):
-            geometries.Add(plant.GetCollisionGeometriesForBody(plant.get_body(index)))
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(geometries))
 
 
 class GroundTruth(LeafSystem):
@@ -248,7 +232,7 @@ class GroundTruth(LeafSystem):
     def _r_f_B(self, context, output):
         X_WB, X_WF = self._poses(context)
         r = relative_pose_body(planar_pose(X_WB), planar_pose(X_WF))
-        r[2] = math.remainder(r[2], 2 * math.pi)
+        r[2] = wrap_angle(r[2])
         output.SetFromVector(r)
 
 
@@ -275,6 +259,9 @@ class Station:
     # Initial arm configuration (7) [rad] and initial object pose.
     initial_wam_positions: np.ndarray
     initial_object_pose: RigidTransform
+    # The slide feedback (the controller's reference) when scenario.feedback.enabled,
+    # else None; load a plan with ``feedback.set_plan(...)``.
+    feedback: SlideFeedback | None = None
 
     @property
     def hand_frame(self):
@@ -296,13 +283,26 @@ class Station:
         """True pose of the object."""
         return self.object_body.EvalPoseInWorld(self.plant_context(root_context))
 
+    def frame_replay_camera(self, root_context) -> tuple[np.ndarray, np.ndarray]:
+        """Point the Meshcat camera at the gripper and the plate: at every position the
+        pad centre, the gripper's mount and the object took in the run so far (from the
+        ``plant_state`` log; the current state without loggers). Call it before
+        ``write_replay``. Returns (camera, target) [m]."""
+        if self.meshcat is None:
+            raise ValueError("meshcat: the station has no Meshcat (set visualization.meshcat "
+                             "or visualization.replay_html, or pass meshcat=)")
+        states = self.plant.GetPositions(self.plant_context(root_context))[:, None]
+        if "plant_state" in self.loggers:
+            logged = self.loggers["plant_state"].FindLog(root_context).data()
+            states = logged if logged.shape[1] else states
+        gripper_base = self.plant.GetBodyByName("gripper_base", self.models.gripper)
+        return frame_trajectories(self.meshcat, self.plant, states,
+                                  [self.hand_frame, gripper_base, self.object_body],
+                                  pad=REPLAY_PAD)
+
     def create_simulator(self) -> Simulator:
         """A simulator on a fresh default context (the scenario's initial state)."""
-        simulator = Simulator(self.diagram)
-        simulator.set_target_realtime_rate(0.0)
-        self.controller.prime(simulator.get_mutable_context())
-        simulator.Initialize()
-        return simulator
+        return create_simulator(self.diagram, self.controller)
 
 
 def _add_plant(builder: DiagramBuilder, scenario: Scenario):
@@ -311,7 +311,7 @@ def _add_plant(builder: DiagramBuilder, scenario: Scenario):
     models = add_station_models(plant, plane_height=scenario.plane_height)
     _apply_contact_config(plant, scene_graph, models, scenario)
     plant.Finalize()
-    _filter_robot_collisions(plant, scene_graph, models)
+    exclude_collisions_within(plant, scene_graph, (models.wam, models.gripper))
     check_grasp_placement(scenario.initial.grasp.r_f_B)
     q0 = initial_wam_positions(scenario)
     plant.SetDefaultPositions(models.wam, q0)
@@ -366,8 +366,10 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
         gravity=plant.gravity_field().gravity_vector())
     effort = np.array([plant.get_joint_actuator(i).effort_limit()
                        for i in plant.GetJointActuatorIndices(models.wam)])
+    feedback_on = scenario.feedback.enabled
     controller = add_wam_controller(builder, control_plant=control_plant,
-                                    config=scenario.controller, effort_limits=effort, q0=q0)
+                                    config=scenario.controller, effort_limits=effort, q0=q0,
+                                    reference_input=feedback_on)
     builder.Connect(plant.get_state_output_port(models.wam),
                     controller.diagram.GetInputPort("wam_state"))
     builder.Connect(controller.diagram.GetOutputPort("torque"),
@@ -386,6 +388,19 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
                                                config=scenario.filter, estimated=estimated))
     estimator.set_name("caf_estimator")
     builder.Connect(sensor.frames_output, estimator.frames_input)
+
+    # 4b. Optional slide feedback (the controller's reference, hardware_sim.pinch.slide_feedback).
+    feedback = None
+    if feedback_on:
+        feedback = builder.AddNamedSystem("slide_feedback", SlideFeedback(
+            arm=exact_arm3r(), config=scenario.feedback, period=scenario.controller.period,
+            q0=q0))
+        builder.Connect(plant.get_state_output_port(models.wam), feedback.wam_state_input)
+        builder.Connect(estimator.GetOutputPort("object.estimate"), feedback.estimate_input)
+        builder.Connect(feedback.GetOutputPort("state_desired"),
+                        controller.diagram.GetInputPort("state_desired"))
+        builder.Connect(feedback.GetOutputPort("acceleration_desired"),
+                        controller.diagram.GetInputPort("acceleration_desired"))
 
     # 5. Ground truth, loggers, visualisation.
     truth = builder.AddSystem(GroundTruth(object_index=int(object_body.index()),
@@ -431,49 +446,8 @@ def build_station(*, scenario: Scenario, meshcat: Meshcat | None = None,
         models=models, controller=controller, sensor=sensor,
         estimator=estimator, ground_truth=truth, loggers=sinks, meshcat=meshcat,
         visualizer=visualizer, initial_wam_positions=q0, initial_object_pose=X_WB,
+        feedback=feedback,
     )
-
-
-def add_motion_capture(builder, plant, bodies, scenario) -> MotionCaptureSensor:
-    """Add the motion-capture sensor "motion_capture" tracking ``bodies`` and wire the
-    plant state to it: directly, and through the chain of one-step zero-order holds
-    that gives it the states of the previous plant steps (``sensor.holds``). Reads
-    ``scenario.vision``, ``random_seed``, ``filter.period`` and ``plant_config``."""
-    sensor = builder.AddNamedSystem("motion_capture", MotionCaptureSensor(
-        plant=plant, bodies=bodies, config=scenario.vision, seed=scenario.random_seed,
-        window=scenario.filter.period,
-        sampled_plant_outputs=scenario.plant_config.use_sampled_output_ports))
-    previous = plant.get_state_output_port()
-    builder.Connect(previous, sensor.state_inputs[0])
-    for d in range(1, sensor.holds + 1):
-        hold = builder.AddNamedSystem(f"plant_state_hold_{d}", ZeroOrderHold(
-            scenario.plant_config.time_step, plant.num_multibody_states()))
-        builder.Connect(previous, hold.get_input_port())
-        builder.Connect(hold.get_output_port(), sensor.state_inputs[d])
-        previous = hold.get_output_port()
-    return sensor
-
-
-def add_meshcat(builder, scene_graph, meshcat: Meshcat | None, visual):
-    """Add a MeshcatVisualizer (illustration role) when ``meshcat`` is given or ``visual``
-    (a scenario's visualization config: ``meshcat``, ``replay_html``,
-    ``publish_period``) asks for one; returns (meshcat, visualizer), both None if not."""
-    if meshcat is None and (visual.meshcat or visual.replay_html):
-        meshcat = Meshcat()
-    if meshcat is None:
-        return None, None
-    visualizer = MeshcatVisualizer.AddToBuilder(
-        builder, scene_graph, meshcat,
-        MeshcatVisualizerParams(publish_period=visual.publish_period, role=Role.kIllustration))
-    return meshcat, visualizer
-
-
-def write_replay(meshcat: Meshcat, path: str | Path) -> Path:
-    """Write Meshcat's self-contained HTML replay to ``path`` atomically."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        tmp.write_text(meshcat.StaticHtml())
-    return path
 
 
 def run(*, scenario: Scenario, meshcat: Meshcat | None = None) -> tuple[Station, Simulator]:
@@ -490,6 +464,7 @@ def run(*, scenario: Scenario, meshcat: Meshcat | None = None) -> tuple[Station,
     if station.visualizer is not None:
         station.visualizer.StopRecording()
         station.visualizer.PublishRecording()
+        station.frame_replay_camera(simulator.get_context())
         if scenario.visualization.replay_html:
             write_replay(station.meshcat, scenario.visualization.replay_html)
     return station, simulator

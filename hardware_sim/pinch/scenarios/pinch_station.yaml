@@ -28,8 +28,9 @@ IdealVision:
 
 # --- Vision faults (issue 12): the Default station with one motion-capture fault each.
 # `drake-slide regrasp --scenario NAME` runs the loop under it; the estimator flags
-# stale data (no sample for filter.max_age) and the executor refuses to measure (and so
-# to replan) from stale data; outliers are gated by filter.outlier_gate.
+# stale data (no sample for filter.max_age), a measurement waits up to
+# executor.max_stale_wait for fresh data and otherwise the loop stops rather than replan
+# from stale data; outliers are gated by filter.outlier_gate.
 
 # Markers lost for 50 ms every 0.5 s (seeded phase): the CAF extrapolates, stale at the
 # end of each dropout.
@@ -125,6 +126,22 @@ OneOfEverything:
     min_clearance: 0.004
     clearance_check_period: 0.02
     max_stale_wait: 0.2
+  feedback:
+    enabled: true
+    natural_frequency: 20.0
+    damping_ratio: 0.9
+    derivative_time_constant: 0.02
+    friction_scale_prior_std: 0.25
+    max_friction_scale_error: 0.4
+    estimate_noise: 2.0e-3
+    angle_length: 0.04
+    stop_time: 0.04
+    lead_time: 0.02
+    decay_frequency: 5.0
+    max_estimate_age: 0.03
+    use_raw_vision: false
+    vision_delay: 0.5e-3
+    hold_in_sticking: true
   visualization:
     meshcat: false
     replay_html: ""
