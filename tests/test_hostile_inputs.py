@@ -513,3 +513,18 @@ def test_solver_printouts_never_reach_stdout():
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines() == ['{"ok": 1}', "after"], proc.stdout
     assert "SNOPT  EXIT" in proc.stderr
+
+
+def test_ctrl_c_gives_one_line_and_no_partial_output(tmp_path, capsys, monkeypatch):
+    """Ctrl-C in the middle of the work (injected where the figures are drawn)."""
+    from drake_slide.app.commands import one_dof
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(one_dof, "write_outputs", interrupted)
+    out = tmp_path / "deep" / "out"
+    code, _, err = _run_cli(["one-dof", "--out", str(out)], capsys)
+    assert code == 130
+    assert err.strip() == "drake-slide one-dof: error: interrupted (Ctrl-C); no output written"
+    assert list(tmp_path.iterdir()) == [], "partial output left behind"

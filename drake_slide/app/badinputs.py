@@ -301,6 +301,8 @@ def main(argv: list[str] | None = None) -> int:
                              "faster on a busy machine)")
     parser.add_argument("--only", default="", metavar="TEXT",
                         help="only rows whose class or input contains TEXT")
+    parser.add_argument("--rows", default=":", metavar="START:STOP",
+                        help="only rows START to STOP-1 of the table (default all)")
     parser.add_argument("--cpu-limit", type=float, default=20.0, metavar="S",
                         help="CPU-time limit per row [s] (default 20; a refusal needs ~5 s "
                              "to import pydrake; past the limit the row is 'other')")
@@ -317,7 +319,9 @@ def main(argv: list[str] | None = None) -> int:
     cli = None if args.fork else shlex.split(args.cli) if args.cli else _default_cli()
     if args.fork:
         _motionless_csv()  # made before forking (it imports the planner)
-    rows = [(cls, a) for cls, a in ROWS if args.only in cls or args.only in a]
+    start, _, stop = args.rows.partition(":")
+    selected = ROWS[int(start) if start else 0:int(stop) if stop else len(ROWS)]
+    rows = [(cls, a) for cls, a in selected if args.only in cls or args.only in a]
     clear = 0
     print(f"{'class':<9} {'exit':>7} {'wrote':<5} {'s':>5}  input  ->  first line of the message")
     for cls, row_args in rows:
