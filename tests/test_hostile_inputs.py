@@ -528,3 +528,20 @@ def test_ctrl_c_gives_one_line_and_no_partial_output(tmp_path, capsys, monkeypat
     assert code == 130
     assert err.strip() == "drake-slide one-dof: error: interrupted (Ctrl-C); no output written"
     assert list(tmp_path.iterdir()) == [], "partial output left behind"
+
+
+def test_loop_refuses_to_replan_from_stale_data():
+    """An executor that cannot measure (stale vision) stops the loop with the reason."""
+    from planning.pinch.iterate import AnalyticExecutor, MeasurementUnavailable, iterate_regrasp
+    from planning.pinch.problems import THESIS_GOAL, THESIS_INIT
+
+    class StaleVision(AnalyticExecutor):
+        def measure_relative_pose(self):
+            raise MeasurementUnavailable("vision is stale: the newest sample is 0.300 s old")
+
+    report = iterate_regrasp(StaleVision(THESIS_INIT), THESIS_GOAL, iterations=3)
+    assert report.records == []
+    assert report.stopped_because.startswith(
+        "no fresh measurement before iteration 0, not replanning from stale data"), \
+        report.stopped_because
+    assert "0.300 s old" in report.stopped_because
