@@ -225,9 +225,13 @@ def test_impossible_limits_fail_with_named_constraints(impossible_plan):
     [
         pytest.param(THESIS_INIT, [0.035, 0.0, math.pi], None, "gamma_max",
                      id="goal-beyond-gamma-max"),
-        pytest.param([0.0, -0.01, math.pi], [0.0, 0.02, math.pi],
-                     PinchGraspParams(object_size=np.array([0.05, 0.03])), "outside",
+        # A 0.04 m wide plate: the 25.4 mm pad at r_init = 0 hangs 7 % off (allowed, at
+        # most 10 %); the goal's centre is off the plate.
+        pytest.param([0.0, 0.0, math.pi], [0.0, 0.025, math.pi],
+                     PinchGraspParams(object_size=np.array([0.12, 0.04])), "outside",
                      id="goal-outside-the-object"),
+        pytest.param(THESIS_INIT, [0.0, 0.03, math.pi], None, "pad off the",
+                     id="goal-pad-off-the-plate"),
         pytest.param(THESIS_INIT, [math.nan, 0.0, math.pi], None, "finite", id="nan"),
         pytest.param(THESIS_GOAL, THESIS_GOAL, None, "already at the goal",
                      id="init-equals-goal"),
