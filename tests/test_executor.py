@@ -141,7 +141,9 @@ def test_object_leaving_the_grasp_is_a_failed_experiment_with_its_time():
 @pytest.mark.parametrize("text, message", [
     ("{initial: {hand: {x: 1.5, y: 0.0, theta_deg: 0.0}}}", "unreachable"),
     ("{initial: {grasp: {x: 0.03, y: 0.02, theta_deg: 180.0}}}", "gamma_max"),
-    ("{initial: {grasp: {x: 0.0, y: 0.05, theta_deg: 180.0}}}", r"initial\.grasp\.y"),
+    # Refused when the scenario loads: the pad centre is on the plate edge (issue 12).
+    ("{initial: {grasp: {x: 0.0, y: 0.05, theta_deg: 180.0}}}",
+     r"initial\.grasp = \[0 m, 0\.05 m\] puts 62 % of the 25\.4 mm pad off the"),
 ])
 def test_an_invalid_initial_placement_is_refused(text, message):
     with pytest.raises(ValueError, match=message):
