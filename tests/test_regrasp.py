@@ -120,7 +120,7 @@ def test_regrasp_cli_runs_one_iteration_and_writes_its_outputs(tmp_path, capsys)
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--iterations", "0"], "--iterations = 0 breaks 'iterations >= 1'"),
+    (["--iterations", "0"], "--iterations = 0 breaks '1 <= iterations <= 20'"),
     (["--scenario", "Nope"], "scenario_name = 'Nope' is not in"),
     (["--scenario-text", "{contact: {frction: 0.2}}"], "'contact.frction' is not a field"),
     (["--compare-plans", "-1"], "--compare-plans = -1 breaks"),

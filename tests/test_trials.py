@@ -59,8 +59,8 @@ def test_trials_cli_with_worker_processes_gives_the_same_numbers(in_process, tmp
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--workers", "0"], "--workers = 0 breaks '>= 1'"),
-    (["--n", "0"], "--n = 0 breaks '>= 1'"),
+    (["--workers", "0"], "--workers = 0 breaks '1 <= workers <= 64'"),
+    (["--n", "0"], "--n = 0 breaks '1 <= n <= 1000'"),
     (["--seed", "-1"], "--seed = -1 breaks '>= 0'"),
 ])
 def test_trials_cli_bad_input_names_the_argument(tmp_path, capsys, argv, message):
