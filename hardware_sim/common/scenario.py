@@ -9,26 +9,64 @@ defines its own top-level scenario dataclass from these parts and loads it with
 # No "from __future__ import annotations": pydrake.common.yaml reads the field types of
 # nested dataclasses from dataclasses.fields(), which must be real types, not strings.
 import dataclasses
-import typing
+import math
+import warnings
 from pathlib import Path
 
 import numpy as np
-import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from drake_slide.checks import as_float_array, check_in_range, check_positive
-from drake_slide.params import array_field
+from drake_slide.checks import as_float_array, check_in_range
+from drake_slide.params import array_field, check_yaml_fields, parse_yaml
 
 __all__ = [
+    "MAX_DELAY",
+    "MAX_DURATION",
+    "MAX_FRICTION",
+    "MAX_HOLD",
+    "MAX_INTERVALS",
+    "MAX_REACH",
     "ControllerConfig",
     "FilterConfig",
     "TimeInterval",
     "VisionConfig",
     "VisualizationConfig",
     "array_field",
+    "check_angle_deg",
+    "check_plant_tolerances",
     "load_named_scenario",
     "named_scenarios_in",
 ]
+
+
+# Upper bounds of the scenarios' durations, delays and sizes (documented limits: a run
+# longer than MAX_DURATION or a delay beyond MAX_DELAY is a typo, not an experiment).
+MAX_DURATION = 60.0  # simulated seconds of one run or interval [s]
+MAX_HOLD = 10.0  # a hold before or after a plan [s]
+MAX_DELAY = 0.5  # any one motion-capture delay [s]
+MAX_INTERVALS = 1000  # occlusion intervals
+MAX_FRICTION = 5.0  # Coulomb friction coefficient [-]
+MAX_REACH = 2.0  # hand position in the plane of motion [m]
+
+
+def check_plant_tolerances(config) -> None:
+    """Range checks of a MultibodyPlantConfig's tolerances before Drake sees them (Drake
+    aborts on a non-positive stiction tolerance)."""
+    check_in_range("plant_config.stiction_tolerance", config.stiction_tolerance, 0.0, 1.0,
+                   low_open=True)
+    check_in_range("plant_config.penetration_allowance", config.penetration_allowance,
+                   0.0, 1.0, low_open=True)
+    check_in_range("plant_config.sap_near_rigid_threshold", config.sap_near_rigid_threshold,
+                   0.0, 1.0)
+
+
+def check_angle_deg(name: str, value: float) -> None:
+    """Angles in degrees: finite, |value| <= 360, and a warning when they look like radians
+    (0 < |value| <= 2 pi)."""
+    check_in_range(name, value, -360.0, 360.0)
+    if 0.0 < abs(value) <= 2 * math.pi + 1e-9:
+        warnings.warn(f"{name} = {value:g} deg looks like radians (|value| <= 2 pi); angles "
+                      "are in degrees in the scenario YAML", stacklevel=3)
 
 
 @dataclasses.dataclass
@@ -102,6 +140,15 @@ class VisionConfig:
     orientation_noise_std: float = 0.005
     # Intervals in which the markers are occluded and no frame is produced [s].
     occlusions: list[TimeInterval] = dataclasses.field(default_factory=list)
+    # Fault model (all off by default). Dropouts: every ``dropout_period`` the markers
+    # are lost for ``dropout_duration`` (no frames), at a phase drawn from the seed [s]
+    # (0 = none).
+    dropout_period: float = 0.0
+    dropout_duration: float = 0.0
+    # Outliers: with this probability per frame and body the tracked position jumps by
+    # ``outlier_magnitude`` in a random direction (a mislabelled marker) [-], [m].
+    outlier_probability: float = 0.0
+    outlier_magnitude: float = 0.05
 
     @property
     def period(self) -> float:
@@ -109,14 +156,29 @@ class VisionConfig:
 
     def validate(self, path: str) -> None:
         check_in_range(f"{path}.rate", self.rate, 1.0, 10000.0)
-        for name in ("processing_delay_mean", "processing_delay_std", "network_delay_std",
-                     "position_noise_std", "orientation_noise_std", "spike_delay_min"):
-            check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
-        check_in_range(f"{path}.network_delay_mean", self.network_delay_mean, -1.0, 1.0)
+        # Delays are non-negative (data never arrives before it is captured) and at most
+        # MAX_DELAY; noise at most 5 cm / 0.5 rad (beyond that nothing can be tracked).
+        for name in ("processing_delay_mean", "processing_delay_std", "network_delay_mean",
+                     "network_delay_std", "spike_delay_min"):
+            check_in_range(f"{path}.{name}", getattr(self, name), 0.0, MAX_DELAY)
+        check_in_range(f"{path}.position_noise_std", self.position_noise_std, 0.0, 0.05)
+        check_in_range(f"{path}.orientation_noise_std", self.orientation_noise_std, 0.0, 0.5)
         check_in_range(f"{path}.spike_probability", self.spike_probability, 0.0, 1.0)
-        check_in_range(f"{path}.spike_delay_max", self.spike_delay_max, self.spike_delay_min)
+        check_in_range(f"{path}.spike_delay_max", self.spike_delay_max, self.spike_delay_min,
+                       MAX_DELAY)
+        check_in_range(f"{path}.dropout_period", self.dropout_period, 0.0, MAX_DURATION)
+        check_in_range(f"{path}.dropout_duration", self.dropout_duration, 0.0,
+                       self.dropout_period if self.dropout_period > 0 else 0.0,
+                       high_open=self.dropout_period > 0)
+        check_in_range(f"{path}.outlier_probability", self.outlier_probability, 0.0, 1.0)
+        check_in_range(f"{path}.outlier_magnitude", self.outlier_magnitude, 0.0, 1.0)
+        if len(self.occlusions) > MAX_INTERVALS:
+            raise ValueError(f"{path}.occlusions has {len(self.occlusions)} intervals, breaks "
+                             f"'at most {MAX_INTERVALS}'")
         for i, interval in enumerate(self.occlusions):
-            check_in_range(f"{path}.occlusions[{i}].end", interval.end, interval.start)
+            check_in_range(f"{path}.occlusions[{i}].start", interval.start, 0.0, MAX_DURATION)
+            check_in_range(f"{path}.occlusions[{i}].end", interval.end, interval.start,
+                           MAX_DURATION)
 
 
 @dataclasses.dataclass
@@ -130,6 +192,13 @@ class FilterConfig:
     n: int = 10
     # An estimate more than this after the newest sample is flagged stale [s].
     max_age: float = 0.05
+    # Outlier rejection: a sample whose position is farther than this from the CAF's
+    # prediction at its receive time is dropped, unless the previous
+    # ``outlier_max_rejections`` samples were dropped too (then the jump is taken as
+    # real and the filter restarts from it) [m] (0 = off, the default: the thesis' filter
+    # has no gate).
+    outlier_gate: float = 0.0
+    outlier_max_rejections: int = 3
     # Also filter the hand's motion-capture samples (ports hand.*). Off by default: the
     # thesis measured the hand by the encoders and forward kinematics (Sec. 4.7.1), and
     # a second filter costs ~3 % of real time [-].
@@ -139,7 +208,11 @@ class FilterConfig:
         check_in_range(f"{path}.period", self.period, 1e-4, 0.1)
         if self.n < 3 or self.m < self.n:
             raise ValueError(f"{path}: (m, n) = ({self.m}, {self.n}) breaks 'm >= n >= 3'")
-        check_positive(f"{path}.max_age", self.max_age)
+        if self.m > 1000:
+            raise ValueError(f"{path}.m = {self.m} breaks 'm <= 1000'")
+        check_in_range(f"{path}.max_age", self.max_age, 0.0, 1.0, low_open=True)
+        check_in_range(f"{path}.outlier_gate", self.outlier_gate, 0.0, 1.0)
+        check_in_range(f"{path}.outlier_max_rejections", self.outlier_max_rejections, 0, 100)
 
 
 @dataclasses.dataclass
@@ -154,65 +227,60 @@ class VisualizationConfig:
     publish_period: float = 1.0 / 32.0
 
     def validate(self, path: str) -> None:
-        check_positive(f"{path}.publish_period", self.publish_period)
+        check_in_range(f"{path}.publish_period", self.publish_period, 1e-3, 10.0)
 
 
 # --- loading --------------------------------------------------------------------------
 
-def _fields_of(schema) -> dict[str, object] | None:
-    """Field name -> type of a dataclass or Drake config struct (None for leaves)."""
-    if dataclasses.is_dataclass(schema):
-        hints = typing.get_type_hints(schema)
-        return {f.name: hints[f.name] for f in dataclasses.fields(schema)}
-    fields = getattr(schema, "__fields__", None)
-    if fields is not None:
-        return {f.name: f.type for f in fields}
-    return None
+# Longest --scenario-text accepted [characters].
+MAX_SCENARIO_TEXT = 100_000
 
 
-def _check_keys(node, schema, path: str) -> None:
-    """Raise ``ValueError`` for a key that is not a field, listing the valid fields."""
-    fields = _fields_of(schema)
-    if fields is None or not isinstance(node, dict):
-        origin = typing.get_origin(schema)
-        if origin is list and isinstance(node, list):
-            (item,) = typing.get_args(schema)
-            for i, entry in enumerate(node):
-                _check_keys(entry, item, f"{path}[{i}]")
-        return
-    for key, value in node.items():
-        if key not in fields:
-            where = f"'{path}.{key}'" if path else f"'{key}'"
-            raise ValueError(
-                f"scenario key {where} is not a field of {schema.__name__}; valid fields "
-                f"are: {sorted(fields)}"
-            )
-        _check_keys(value, fields[key], f"{path}.{key}" if path else key)
+def _read_text(path: Path) -> str:
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise ValueError(f"scenario file {path} is not UTF-8 text ({err.reason} at byte "
+                         f"{err.start})") from None
+
+
+def _document(path: Path) -> dict:
+    document = parse_yaml(_read_text(path), f"scenario file {path}") or {}
+    if not isinstance(document, dict):
+        raise ValueError(f"scenario file {path} breaks 'a YAML mapping of named scenarios'")
+    return document
 
 
 def named_scenarios_in(path: Path) -> list[str]:
     """Names of the scenarios (top-level keys) of the YAML file ``path``."""
-    return list((yaml.safe_load(Path(path).read_text()) or {}).keys())
+    return list(_document(path).keys())
 
 
 def load_named_scenario(schema, path: Path, scenario_name: str, scenario_text: str):
     """The scenario ``scenario_name`` of the YAML file ``path`` as a ``schema`` dataclass
     (fields it leaves out keep the dataclass defaults), overridden by the YAML mapping
-    ``scenario_text``, then ``validate()``d. Unknown names and keys raise ``ValueError``
-    naming them and listing the valid ones."""
-    document = yaml.safe_load(path.read_text()) or {}
+    ``scenario_text``, then ``validate()``d. YAML syntax errors, unknown names and keys,
+    and values of the wrong type raise ``ValueError`` naming them (and listing the valid
+    ones) before pydrake's loader sees the text."""
+    document = _document(path)
     if scenario_name not in document:
         raise ValueError(
             f"scenario_name = {scenario_name!r} is not in {path}; valid names are: "
             f"{sorted(document)}"
         )
-    _check_keys(document[scenario_name] or {}, schema, "")
-    override = yaml.safe_load(scenario_text) if scenario_text.strip() else {}
+    entry = document[scenario_name] or {}
+    if not isinstance(entry, dict):
+        raise ValueError(f"scenario {scenario_name!r} of {path} breaks 'a YAML mapping'")
+    check_yaml_fields(entry, schema, "", what="scenario")
+    if len(scenario_text) > MAX_SCENARIO_TEXT:
+        raise ValueError(f"scenario_text has {len(scenario_text)} characters, breaks "
+                         f"'at most {MAX_SCENARIO_TEXT}'")
+    override = parse_yaml(scenario_text, "scenario_text") if scenario_text.strip() else {}
     if override is None:
         override = {}
     if not isinstance(override, dict):
         raise ValueError(f"scenario_text = {scenario_text!r} breaks 'a YAML mapping'")
-    _check_keys(override, schema, "")
+    check_yaml_fields(override, schema, "", what="scenario")
     scenario = yaml_load_typed(schema=schema, filename=str(path), child_name=scenario_name,
                                defaults=schema())
     if override:

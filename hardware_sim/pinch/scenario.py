@@ -35,11 +35,17 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_slide.checks import as_float_array, check_in_range, check_positive
 from hardware_sim.common.scenario import (
+    MAX_DURATION,
+    MAX_FRICTION,
+    MAX_HOLD,
+    MAX_REACH,
     ControllerConfig,
     FilterConfig,
     TimeInterval,
     VisionConfig,
     VisualizationConfig,
+    check_angle_deg,
+    check_plant_tolerances,
     load_named_scenario,
     named_scenarios_in,
 )
@@ -85,11 +91,14 @@ class ContactConfig:
     pad_hunt_crossley_dissipation: float = 3.0
 
     def validate(self, path: str) -> None:
-        check_positive(f"{path}.friction", self.friction)
-        check_positive(f"{path}.pad_hydroelastic_modulus", self.pad_hydroelastic_modulus)
+        # Bounds: friction of real pad materials stays below ~2 (rubber on glass); the
+        # modulus spans foam (1e4 Pa) to hard plastic (1e10 Pa).
+        check_in_range(f"{path}.friction", self.friction, 0.0, MAX_FRICTION, low_open=True)
+        check_in_range(f"{path}.pad_hydroelastic_modulus", self.pad_hydroelastic_modulus,
+                       1e3, 1e11)
         check_in_range(f"{path}.pad_resolution_hint", self.pad_resolution_hint, 1e-4, 0.1)
-        check_positive(f"{path}.pad_hunt_crossley_dissipation",
-                       self.pad_hunt_crossley_dissipation, allow_zero=True)
+        check_in_range(f"{path}.pad_hunt_crossley_dissipation",
+                       self.pad_hunt_crossley_dissipation, 0.0, 1e3)
 
 
 @dataclasses.dataclass
@@ -112,6 +121,9 @@ class HandPose:
 
     def validate(self, path: str) -> None:
         as_float_array(path, [self.x, self.y, self.theta_deg])
+        check_in_range(f"{path}.x", self.x, -MAX_REACH, MAX_REACH)
+        check_in_range(f"{path}.y", self.y, -MAX_REACH, MAX_REACH)
+        check_angle_deg(f"{path}.theta_deg", self.theta_deg)
 
 
 @dataclasses.dataclass
@@ -132,6 +144,13 @@ class GraspPlacement:
 
     def validate(self, path: str) -> None:
         as_float_array(path, [self.x, self.y, self.theta_deg])
+        check_angle_deg(f"{path}.theta_deg", self.theta_deg)
+        from drake_slide.params import PinchGraspParams
+        from drake_slide.pinch import check_pad_on_plate
+
+        params = PinchGraspParams()
+        check_pad_on_plate(f"{path} = [{self.x:g} m, {self.y:g} m]", self.x, self.y,
+                           params.patch_radius, params.object_size)
 
 
 @dataclasses.dataclass
@@ -179,19 +198,28 @@ class ExecutorConfig:
     min_clearance: float = 0.005
     # Sample period of that check [s].
     clearance_check_period: float = 0.01
+    # Longest hold for fresh vision when a measurement finds the estimate stale (a
+    # dropout), in steps of filter.max_age [s]; still stale then, the loop stops.
+    max_stale_wait: float = 0.5
 
     def validate(self, path: str) -> None:
-        check_positive(f"{path}.initial_settle_time", self.initial_settle_time, allow_zero=True)
-        check_positive(f"{path}.approach_max_velocity", self.approach_max_velocity)
-        check_positive(f"{path}.approach_max_acceleration", self.approach_max_acceleration)
-        check_positive(f"{path}.settle_time", self.settle_time, allow_zero=True)
+        # Holds are bounded by MAX_HOLD (each simulated second costs about a second of
+        # CPU or more); the approach speeds by the WAM's joint limits (~3 rad/s).
+        check_in_range(f"{path}.initial_settle_time", self.initial_settle_time, 0.0, MAX_HOLD)
+        check_in_range(f"{path}.approach_max_velocity", self.approach_max_velocity, 0.0, 3.0,
+                       low_open=True)
+        check_in_range(f"{path}.approach_max_acceleration", self.approach_max_acceleration,
+                       0.0, 30.0, low_open=True)
+        check_in_range(f"{path}.settle_time", self.settle_time, 0.0, MAX_HOLD)
         check_in_range(f"{path}.grasp_loss_tilt_deg", self.grasp_loss_tilt_deg, 0.0, 90.0,
                        low_open=True)
         check_positive(f"{path}.grasp_loss_height", self.grasp_loss_height)
-        check_positive(f"{path}.grasp_check_period", self.grasp_check_period)
+        check_in_range(f"{path}.grasp_check_period", self.grasp_check_period, 0.0, 1.0,
+                       low_open=True)
         check_in_range(f"{path}.min_clearance", self.min_clearance, 0.0, 0.5)
         check_in_range(f"{path}.clearance_check_period", self.clearance_check_period,
                        1e-4, 1.0)
+        check_in_range(f"{path}.max_stale_wait", self.max_stale_wait, 0.0, MAX_HOLD)
 
 
 @dataclasses.dataclass
@@ -298,10 +326,11 @@ class Scenario:
         if isinstance(self.random_seed, bool) or int(self.random_seed) != self.random_seed \
                 or self.random_seed < 0:
             raise ValueError(f"random_seed = {self.random_seed!r} breaks 'integer >= 0'")
-        check_positive("simulation_duration", self.simulation_duration, allow_zero=True)
+        check_in_range("simulation_duration", self.simulation_duration, 0.0, MAX_DURATION)
         check_in_range("plane_height", self.plane_height, 0.0, 5.0)
         config = self.plant_config
         check_in_range("plant_config.time_step", config.time_step, 1e-5, 0.01, low_open=True)
+        check_plant_tolerances(config)
         if config.discrete_contact_approximation not in ("lagged", "sap", "similar"):
             raise ValueError(
                 f"plant_config.discrete_contact_approximation = "

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import fnmatch
-import json
 import time
 from collections.abc import Callable
 
@@ -174,4 +173,6 @@ def format_table(results: list[BenchResult]) -> str:
 
 
 def results_json(results: list[BenchResult]) -> str:
-    return json.dumps([r.to_dict() for r in results], indent=2, default=float)
+    from drake_slide.app.outputs import to_json
+
+    return to_json([r.to_dict() for r in results])

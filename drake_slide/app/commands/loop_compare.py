@@ -16,13 +16,17 @@ regrasps. Exit code 0 when every case completed, 1 otherwise, 2 for bad input.
 
 from __future__ import annotations
 
-import json
+import math
 import os
 import sys
 import time
-from pathlib import Path
 
-from drake_slide.atomic import atomic_path
+from drake_slide.app.outputs import OutputSet
+
+# Upper bounds of the grid (each case is one station run, ~30-60 s of CPU per iteration).
+MAX_CASES = 1000
+MAX_ITERATIONS = 20
+MAX_WORKERS = 64
 
 __all__ = ["add_arguments", "run"]
 
@@ -58,14 +62,41 @@ def _starts(count: int, seed: int):
 
 
 def run(args) -> int:
+    try:
+        frictions = [float(v) for v in args.frictions.split(",") if v.strip()]
+    except ValueError:
+        raise ValueError(f"--frictions = {args.frictions!r} breaks 'comma-separated "
+                         "numbers'") from None
+    bad = [mu for mu in frictions if not (math.isfinite(mu) and 0 < mu <= 5)]
+    if not frictions or bad:
+        raise ValueError(f"--frictions = {args.frictions!r} breaks 'one or more frictions, "
+                         "each 0 < mu <= 5'")
+    loops = [v.strip() for v in args.loops.split(",") if v.strip()]
+    unknown = [v for v in loops if v not in ("open", "estimate", "feedback", "both")]
+    if not loops or unknown:
+        raise ValueError(f"--loops = {args.loops!r} breaks 'one or more of open, estimate, "
+                         "feedback, both'")
+    for name, high in (("starts", MAX_CASES), ("iterations", MAX_ITERATIONS),
+                       ("workers", MAX_WORKERS)):
+        if not 1 <= getattr(args, name) <= high:
+            raise ValueError(f"--{name} = {getattr(args, name)} breaks '1 <= {name} <= {high}'")
+    cases = len(frictions) * len(loops) * args.starts
+    if cases > MAX_CASES:
+        raise ValueError(f"--frictions x --loops x --starts = {cases} cases breaks '<= "
+                         f"{MAX_CASES}'")
+    if not (math.isfinite(args.figure_friction) and 0 < args.figure_friction <= 5):
+        raise ValueError(f"--figure-friction = {args.figure_friction} breaks '0 < mu <= 5'")
+    with OutputSet(args.out, command="loop-compare") as out:  # checked before any work
+        code, table, files, wall = _run(args, out, frictions, loops)
+    print(table)
+    print(f"{cases} cases in {wall:.1f} s wall; wrote {', '.join(files)} to {out.target}")
+    return code
+
+
+def _run(args, out: OutputSet, frictions: list, loops: list):
     from drake_slide.app.figures.regrasp import feedback_comparison_figure, save_figure
     from hardware_sim.pinch.loop_comparison import compare_loops, comparison_table
 
-    frictions = [float(v) for v in args.frictions.split(",") if v.strip()]
-    loops = [v.strip() for v in args.loops.split(",") if v.strip()]
-    for name in ("starts", "iterations", "workers"):
-        if getattr(args, name) < 1:
-            raise ValueError(f"--{name} = {getattr(args, name)} breaks '>= 1'")
     start = time.perf_counter()
 
     def progress(done, total, case):
@@ -78,8 +109,6 @@ def run(args) -> int:
                             iterations=args.iterations, workers=args.workers,
                             progress=progress)
     wall = time.perf_counter() - start
-    out_dir = Path(args.out)
-    out_dir.mkdir(parents=True, exist_ok=True)
     files = ["summary.json"]
     traces = {}
     for case in results:
@@ -92,15 +121,12 @@ def run(args) -> int:
             dict(sorted(traces.items(), key=lambda kv: kv[0] != "open loop")),
             title=f"First regrasp r_f^B(t), true friction {args.figure_friction:g} (planner "
                   "0.16): open loop vs slide feedback")
-        save_figure(fig, out_dir / "fig_first_regrasp_feedback.png")
+        save_figure(fig, out.path("fig_first_regrasp_feedback.png"))
         files.append("fig_first_regrasp_feedback.png")
     table = comparison_table(results)
     summary = {"job": "loop-compare", "frictions": frictions, "loops": loops,
                "starts": args.starts, "iterations": args.iterations, "seed": args.seed,
                "wall_time_s": wall, "table": table.splitlines(), "cases": results,
                "files": files}
-    with atomic_path(out_dir / "summary.json") as tmp:
-        tmp.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
-    print(table)
-    print(f"{len(results)} cases in {wall:.1f} s wall; wrote {', '.join(files)} to {out_dir}")
-    return 0 if all(case.get("completed") for case in results) else 1
+    out.write_json("summary.json", summary)
+    return 0 if all(case.get("completed") for case in results) else 1, table, files, wall
