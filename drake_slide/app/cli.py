@@ -19,6 +19,9 @@ SUBCOMMANDS = (
      "main job: plan and execute the thesis' pinch regrasp on the simulated ERIN station"),
     ("trials", "drake_slide.app.commands.trials",
      "repeatability: seeded three-iteration regrasp trials on the station, in parallel"),
+    ("sweep", "drake_slide.app.commands.sweep",
+     "Monte-Carlo robustness maps: seeded regrasp trials over a grid of scenario fields, "
+     "locally or on Dask"),
     ("plan", "drake_slide.app.commands.plan",
      "plan one dynamic pinch regrasp (the 15-variable program, Sec. 4.5)"),
     ("iterate", "drake_slide.app.commands.iterate",

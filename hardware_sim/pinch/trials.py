@@ -8,29 +8,28 @@ depends only on (S, i) and the scenario, never on which worker runs it or in whi
 order, so the same seed gives the same errors whatever ``workers`` is (planning and wall
 times are measured, so they vary).
 
-:func:`run_trial` is the unit of work (top level, picklable); :func:`run_trials` runs
-them in worker processes (``concurrent.futures.ProcessPoolExecutor`` with the
-forkserver context on Linux, spawn elsewhere; each worker builds its own station) or in
-this process for ``workers=1``.
+:func:`run_trial` is the unit of work (top level; its arguments are plain data, so it
+runs in any worker process, which builds its own station); :func:`run_trials` runs a set
+as a one-cell sweep (:mod:`hardware_sim.pinch.sweep`) on an engine of
+:mod:`hardware_sim.common.engine`: a local process pool (or this process for
+``workers=1``) or a Dask cluster.
 """
 
 from __future__ import annotations
 
-import concurrent.futures
 import math
-import multiprocessing
-import sys
 import time
-import traceback
 
 import numpy as np
 
 __all__ = [
     "error_array",
     "planning_time_array",
+    "run_hold",
     "run_trial",
     "run_trials",
     "trial_seed",
+    "trial_start",
     "trials_summary",
 ]
 
@@ -45,16 +44,33 @@ def _mm_deg(e):
                                    float(math.degrees(e[2]))]
 
 
-def run_trial(index: int, r_init, *, seed: int, iterations: int = 3,
-              scenario_name: str = "Default", scenario_text: str = "{}") -> dict:
-    """One trial: station from the scenario with the object at ``r_init`` [m, m, rad],
-    ``iterations`` plan-and-execute iterations to the thesis goal. Returns JSON-ready
-    numbers; a failed experiment or a refused plan is reported (``completed`` False,
-    ``failure``), not raised."""
+def trial_start(index: int, *, seed: int, position_spread: float = 0.003,
+                angle_spread_deg: float = 3.0) -> np.ndarray:
+    """Initial grasp r_f^B [m, m, rad] of trial ``index`` of a set seeded ``seed``: the
+    ``index``-th of :func:`~planning.pinch.problems.trial_initial_grasps` (its draws are
+    sequential, so the i-th start does not depend on how many trials the set has)."""
+    from planning.pinch.problems import trial_initial_grasps
+
+    return trial_initial_grasps(int(index) + 1, seed=seed, position_spread=position_spread,
+                                angle_spread_deg=angle_spread_deg)[int(index)]
+
+
+def run_trial(index: int, r_init=None, *, seed: int, iterations: int = 3,
+              scenario_name: str = "Default", scenario_text: str = "{}",
+              position_spread: float = 0.003, angle_spread_deg: float = 3.0) -> dict:
+    """One trial: station from the scenario with the object at ``r_init`` [m, m, rad]
+    (default :func:`trial_start` of ``(index, seed)`` with the spreads [m], [deg]),
+    ``iterations`` plan-and-execute iterations to the thesis goal. Every argument is
+    plain data, so the call runs in any worker process (it builds its own station).
+    Returns JSON-ready numbers; a failed experiment or a refused plan is reported
+    (``completed`` False, ``failure``), not raised."""
     from hardware_sim.pinch.regrasp import run_regrasp, summarise
     from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
 
     start, cpu_start = time.perf_counter(), time.process_time()
+    if r_init is None:
+        r_init = trial_start(index, seed=seed, position_spread=position_spread,
+                             angle_spread_deg=angle_spread_deg)
     r_init = np.asarray(r_init, float)
     scenario = load_scenario(scenario_name=scenario_name, scenario_text=scenario_text)
     scenario.initial.grasp = GraspPlacement(x=float(r_init[0]), y=float(r_init[1]),
@@ -95,53 +111,56 @@ def run_trial(index: int, r_init, *, seed: int, iterations: int = 3,
     return out
 
 
-def _pool_context():
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+def run_hold(*, seed: int, duration: float = 0.05, scenario_name: str = "Default",
+             scenario_text: str = "{}") -> dict:
+    """A short-horizon station task: build the station (``random_seed = seed``), hold the
+    grasp for ``duration`` [s], and return the last CAF estimate of the object pose from
+    the noisy, delayed motion capture (Sec. 3.3; it depends on the seed's draws) and the
+    true r_f^B, as plain numbers. Used to check that an engine gives the same numbers as
+    this process and to measure an engine's per-task overhead."""
+    from hardware_sim.pinch.scenario import load_scenario
+    from hardware_sim.pinch.station import build_station
+
+    start = time.perf_counter()
+    scenario = load_scenario(scenario_name=scenario_name, scenario_text=scenario_text)
+    scenario.random_seed = int(seed)
+    scenario.visualization.meshcat = False
+    scenario.visualization.replay_html = ""
+    station = build_station(scenario=scenario)
+    simulator = station.create_simulator()
+    simulator.AdvanceTo(float(duration))
+    context = simulator.get_context()
+    estimate = station.loggers["object.estimate"].FindLog(context).data()[:, -1]
+    r_f_B = station.ground_truth.GetOutputPort("grasp.r_f_B_true").Eval(
+        station.ground_truth.GetMyContextFromRoot(context))
+    return {"seed": int(seed), "object_estimate": [float(v) for v in estimate],
+            "r_f_B_true": [float(v) for v in r_f_B],
+            "wall_time_s": time.perf_counter() - start}
 
 
 def run_trials(n: int = 10, *, iterations: int = 3, workers: int = 2, seed: int = 0,
                scenario_name: str = "Default", scenario_text: str = "{}",
-               progress=None) -> list[dict]:
-    """Run ``n`` seeded trials (see the module notes); ``progress(done, n, trial)`` is
-    called as each finishes. Returns the trials in index order."""
-    from hardware_sim.pinch.scenario import load_scenario
-    from planning.pinch.problems import trial_initial_grasps
+               progress=None, engine=None) -> list[dict]:
+    """Run ``n`` seeded trials (see the module notes) as a one-cell sweep
+    (:func:`hardware_sim.pinch.sweep.run_sweep`) on ``engine`` (default: a local pool of
+    ``workers`` processes); ``progress(done, n, trial)`` is called as each finishes.
+    Returns the trials in index order."""
+    from hardware_sim.common.engine import Engine
+    from hardware_sim.pinch.sweep import Sweep, run_sweep
 
     for name, value, low in (("n", n, 1), ("iterations", iterations, 1),
                              ("workers", workers, 1), ("seed", seed, 0)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ValueError(f"{name} = {value!r} breaks 'an integer >= {low}'")
-    load_scenario(scenario_name=scenario_name, scenario_text=scenario_text)  # fail early
-    starts = trial_initial_grasps(n, seed=seed)
-    kwargs = dict(seed=seed, iterations=iterations, scenario_name=scenario_name,
+    sweep = Sweep(n=n, iterations=iterations, seed=seed, scenario_name=scenario_name,
                   scenario_text=scenario_text)
-    results: dict[int, dict] = {}
+    engine = Engine("local", workers=min(workers, n)) if engine is None else engine
 
-    def done(trial):
-        results[trial["trial"]] = trial
+    def each(done, total, planned, trial):
         if progress is not None:
-            progress(len(results), n, trial)
+            progress(done, total, trial)
 
-    if workers == 1:
-        for i, r in enumerate(starts):
-            done(run_trial(i, r, **kwargs))
-    else:
-        with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, n),
-                                                    mp_context=_pool_context()) as pool:
-            futures = {pool.submit(run_trial, i, r, **kwargs): i
-                       for i, r in enumerate(starts)}
-            for future in concurrent.futures.as_completed(futures):
-                i = futures[future]
-                try:
-                    done(future.result())
-                except Exception as error:  # a worker crashed: report, keep the others
-                    print(f"trial {i} crashed: {error}", file=sys.stderr)
-                    traceback.print_exception(error, file=sys.stderr)
-                    done({"trial": i, "completed": False, "failure": f"worker crashed: "
-                          f"{error!r}", "iterations": [], "r_init_mm_mm_deg":
-                          _mm_deg(starts[i]), "random_seed": trial_seed(seed, i)})
-    return [results[i] for i in range(n)]
+    return [trial for _, trial in run_sweep(sweep, engine=engine, progress=each)]
 
 
 def _stats(values) -> dict | None:

@@ -1,11 +1,14 @@
 """``drake-slide trials``: seeded three-iteration regrasp trials on the station (Sec. 4.7.3).
 
 Runs ``--n`` trials (:mod:`hardware_sim.pinch.trials`: the thesis start perturbed by +-3 mm,
-+-3 deg, each on its own station in a worker process), shows a progress bar (stderr),
++-3 deg, each on its own station in a worker process) as a one-cell sweep (the tasks,
+engines -- ``--engine local|dask``, ``--scheduler`` -- and results table of
+``drake-slide sweep``), shows a progress bar (stderr),
 prints per-iteration error and planning-time statistics and writes to ``--out``:
 ``summary.json`` (every trial and the distributions), ``fig4_17_errors.png`` (box plots
-of the error to the goal per axis, at the start and after each iteration) and
-``fig4_18_planning_time.png`` (planning time per iteration). Files are written
+of the error to the goal per axis, at the start and after each iteration),
+``fig4_18_planning_time.png`` (planning time per iteration) and ``results.csv`` (one row
+per trial; ``results.parquet`` too with pyarrow). Files are written
 atomically. The same ``--seed`` gives the same errors whatever ``--workers`` is.
 Exit code 0 when every trial completed, 1 otherwise, 2 for bad input.
 """
@@ -13,11 +16,11 @@ Exit code 0 when every trial completed, 1 otherwise, 2 for bad input.
 from __future__ import annotations
 
 import json
-import os
 import sys
 import time
 from pathlib import Path
 
+from drake_slide.app.commands.sweep import add_engine_arguments, engine_from_args
 from drake_slide.app.progress import Progress
 from drake_slide.atomic import atomic_path
 from hardware_sim.pinch.scenario import scenario_names
@@ -29,9 +32,6 @@ def add_arguments(parser) -> None:
     parser.add_argument("--n", type=int, default=10, help="number of trials (default 10)")
     parser.add_argument("--iterations", type=int, default=3,
                         help="plan-and-execute iterations per trial (default 3)")
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
-                        help="worker processes, each with its own station (default "
-                             "min(2, CPUs); 1 runs in this process)")
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of the initial placements and the stations' random draws "
                              "(default 0)")
@@ -40,6 +40,7 @@ def add_arguments(parser) -> None:
                              f"{', '.join(scenario_names())})")
     parser.add_argument("--scenario-text", default="{}", metavar="YAML",
                         help="YAML overriding scenario fields (initial.grasp is set per trial)")
+    add_engine_arguments(parser)
     parser.add_argument("--out", default="out/trials", metavar="DIR",
                         help="output folder (default out/trials)")
     parser.add_argument("--json", action="store_true",
@@ -79,30 +80,33 @@ def run(args) -> int:
         save_figure,
         trial_errors_figure,
     )
-    from hardware_sim.pinch.trials import (
-        error_array,
-        planning_time_array,
-        run_trials,
-        trials_summary,
-    )
+    from hardware_sim.pinch.sweep import Sweep, run_sweep, table_columns, trial_row, write_table
+    from hardware_sim.pinch.trials import error_array, planning_time_array, trials_summary
 
     for name in ("n", "iterations", "workers"):
         if getattr(args, name) < 1:
             raise ValueError(f"--{name} = {getattr(args, name)} breaks '>= 1'")
     if args.seed < 0:
         raise ValueError(f"--seed = {args.seed} breaks '>= 0'")
-    workers = min(args.workers, args.n)
+    # A one-cell sweep: the same tasks, engines and results table as drake-slide sweep.
+    sweep = Sweep(n=args.n, iterations=args.iterations, seed=args.seed,
+                  scenario_name=args.scenario, scenario_text=args.scenario_text)
+    sweep.validate()
+    engine = engine_from_args(args, tasks=args.n)
+    workers = engine.workers
     start = time.perf_counter()
     with Progress(args.n, "trials") as bar:
-        def progress(done, total, trial):
+        def progress(done, total, planned, trial):
             final = trial.get("final_error_true_mm_mm_deg")
             note = (f"trial {trial['trial']}: " + (
                 f"[{final[0]:+.1f}, {final[1]:+.1f}, {final[2]:+.1f}]" if final else "failed"))
             bar.update(1, note)
 
-        trials = run_trials(args.n, iterations=args.iterations, workers=workers,
-                            seed=args.seed, scenario_name=args.scenario,
-                            scenario_text=args.scenario_text, progress=progress)
+        def report(message):
+            sys.stderr.write("\n" + message + "\n")
+
+        pairs = run_sweep(sweep, engine=engine, progress=progress, report=report)
+    trials = [trial for _, trial in pairs]
     wall = time.perf_counter() - start
     stats = trials_summary(trials, iterations=args.iterations)
     out_dir = Path(args.out)
@@ -111,14 +115,19 @@ def run(args) -> int:
     times = planning_time_array(trials, args.iterations)
     save_figure(trial_errors_figure(errors), out_dir / "fig4_17_errors.png")
     save_figure(planning_time_figure(times), out_dir / "fig4_18_planning_time.png")
+    table = write_table(out_dir / "results.csv", [trial_row(p, t) for p, t in pairs],
+                        table_columns([], args.iterations))
     summary = {
         "job": "trials",
         "n": args.n, "iterations": args.iterations, "workers": workers, "seed": args.seed,
+        "engine": {"kind": engine.kind, "workers": engine.workers,
+                   "scheduler": engine.scheduler, "description": engine.describe()},
         "scenario": {"name": args.scenario, "text": args.scenario_text},
         "wall_time_s": wall,
         "statistics": stats,
         "trials": trials,
-        "files": ["summary.json", "fig4_17_errors.png", "fig4_18_planning_time.png"],
+        "files": ["summary.json", "fig4_17_errors.png", "fig4_18_planning_time.png",
+                  *(p.name for p in table)],
     }
     text = json.dumps(summary, indent=2)
     with atomic_path(out_dir / "summary.json") as tmp:
@@ -127,7 +136,7 @@ def run(args) -> int:
         print(text)
     else:
         print(format_table(stats))
-        print(f"{args.n} trials x {args.iterations} iterations with {workers} worker(s): "
+        print(f"{args.n} trials x {args.iterations} iterations on {engine.describe()}: "
               f"{wall:.1f} s wall; wrote {', '.join(summary['files'])} to {out_dir}")
     if stats["completed"] < stats["trials"]:
         print(f"drake-slide trials: {stats['trials'] - stats['completed']} trial(s) failed",

@@ -1,0 +1,140 @@
+"""Benchmarks of the execution engines (``drake-slide bench --only 'engine.*'``).
+
+Every entry runs the same 8 seeded trials (:func:`hardware_sim.pinch.trials.run_trial`,
+a short-horizon configuration: 1 iteration -- plan on the station's 3R model, approach,
+execute, settle -- with a fast approach, as in the tests), through
+:func:`hardware_sim.common.engine.run_tasks`:
+
+* ``engine.local_scaling``: wall time on a local pool of 2 worker processes, beside the
+  same trials run one after another in this process (``workers=1``). Target: 2 workers
+  >= 1.8x faster, i.e. median <= baseline / 1.8.
+* ``engine.dask_scaling``: the same on an embedded Dask LocalCluster of 2 workers,
+  beside a LocalCluster of 1 worker. Same target.
+* ``engine.dask_overhead``: Dask's per-task overhead in percent of a trial's wall time:
+  (wall of the 1-worker LocalCluster run - the sum of the trials' own wall times,
+  measured inside the worker) / 8 / mean trial wall. It includes the cluster start,
+  the workers' imports, scheduling and (de)serialisation. Baseline: the same for the
+  in-process run (its overhead is the loop and the progress callbacks). Target <= 5 %.
+
+Each configuration runs once (a run is minutes on a shared machine). The machine's 2
+cores are shared, so scaling numbers are a lower bound of what an idle machine gives:
+``cpu_count``, the load average at the start, and the trials' CPU time over their wall
+time (< 1 when other processes take the cores) are reported beside them. ``--quick``
+runs 4 trials of a 0.2 s station hold (:func:`~hardware_sim.pinch.trials.run_hold`)
+instead (no targets).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from drake_slide.app.bench.harness import BenchResult, register
+from hardware_sim.common.engine import Engine, Task, run_tasks
+
+__all__ = ["TRIAL_TEXT", "bench_tasks"]
+
+# The short-horizon trial: one iteration with a fast approach (tests/test_trials.py).
+TRIAL_TEXT = "{executor: {approach_max_velocity: 2.0, approach_max_acceleration: 6.0}}"
+TRIALS = 8
+SEED = 3
+
+_RUNS: dict[tuple, dict] = {}
+
+
+def bench_tasks(quick: bool):
+    """The function and the tasks every engine entry runs."""
+    from hardware_sim.pinch.trials import run_hold, run_trial
+
+    if quick:
+        return run_hold, [Task(f"hold{i}", dict(seed=i, duration=0.2)) for i in range(4)]
+    return run_trial, [Task(f"trial{i}", dict(index=i, seed=SEED, iterations=1,
+                                              scenario_text=TRIAL_TEXT))
+                       for i in range(TRIALS)]
+
+
+def _run(kind: str, workers: int, quick: bool) -> dict:
+    """Wall time of the bench tasks on an engine (cached per configuration)."""
+    key = (kind, workers, quick)
+    if key not in _RUNS:
+        function, tasks = bench_tasks(quick)
+        load = os.getloadavg()[0]
+        start = time.perf_counter()
+        outcomes = run_tasks(function, tasks, engine=Engine(kind, workers=workers))
+        wall = time.perf_counter() - start
+        failed = [o.task.key for o in outcomes if not o.ok]
+        if failed:
+            raise RuntimeError(f"bench tasks failed on {kind} x {workers}: {failed}")
+        walls = np.array([o.result["wall_time_s"] for o in outcomes])
+        cpus = np.array([o.result.get("cpu_time_s", np.nan) for o in outcomes])
+        _RUNS[key] = {"wall": wall, "task_walls": walls, "task_cpu": cpus,
+                      "load": load, "numbers": [o.result.get("final_error_true_mm_mm_deg",
+                                                             o.result.get("object_estimate"))
+                                                for o in outcomes]}
+    return _RUNS[key]
+
+
+def _scaling(name: str, kind: str, baseline_kind: str, quick: bool) -> BenchResult:
+    one = _run(baseline_kind, 1, quick)
+    two = _run(kind, 2, quick)
+    speedup = one["wall"] / two["wall"]
+    same = two["numbers"] == one["numbers"]
+    return BenchResult(
+        name=name,
+        description=f"{len(one['task_walls'])} {'station holds' if quick else 'trials'} "
+                    f"on {Engine(kind, workers=2).describe()}, wall s",
+        unit="s", median=two["wall"], p25=two["wall"], p75=two["wall"],
+        baseline_name=f"the same on {Engine(baseline_kind, workers=1).describe()}",
+        baseline_median=one["wall"], baseline_p25=one["wall"], baseline_p75=one["wall"],
+        limit=None if quick else one["wall"] / 1.8, repeats=1,
+        extra={"speedup (1 worker / 2 workers)": round(speedup, 2),
+               "same numbers with 1 and 2 workers": same,
+               "mean trial wall [s] (1 worker, 2 workers)": (
+                   round(float(np.mean(one["task_walls"])), 2),
+                   round(float(np.mean(two["task_walls"])), 2)),
+               "trial CPU / wall (1 worker, 2 workers)": (
+                   round(float(np.nanmean(one["task_cpu"] / one["task_walls"])), 2),
+                   round(float(np.nanmean(two["task_cpu"] / two["task_walls"])), 2)),
+               "cpu_count, 1-min load average at start": (os.cpu_count(),
+                                                          round(two["load"], 2))},
+    )
+
+
+@register("engine.local_scaling", "8 short trials, local pool of 2 vs 1 worker "
+          "(target 2 workers >= 1.8x)")
+def bench_local_scaling(quick: bool) -> BenchResult:
+    return _scaling("engine.local_scaling", "local", "local", quick)
+
+
+@register("engine.dask_scaling", "8 short trials, Dask LocalCluster of 2 vs 1 worker "
+          "(target 2 workers >= 1.8x)")
+def bench_dask_scaling(quick: bool) -> BenchResult:
+    return _scaling("engine.dask_scaling", "dask", "dask", quick)
+
+
+@register("engine.dask_overhead", "Dask per-task overhead in % of a trial's wall "
+          "(target <= 5 %)")
+def bench_dask_overhead(quick: bool) -> BenchResult:
+    def overhead(run):
+        walls = run["task_walls"]
+        return 100.0 * (run["wall"] - walls.sum()) / len(walls) / walls.mean()
+
+    dask_run, local_run = _run("dask", 1, quick), _run("local", 1, quick)
+    ours, theirs = overhead(dask_run), overhead(local_run)
+    per_task = (dask_run["wall"] - dask_run["task_walls"].sum()) / len(dask_run["task_walls"])
+    return BenchResult(
+        name="engine.dask_overhead",
+        description="(1-worker LocalCluster wall - sum of in-worker trial walls) / trials, "
+                    "in % of the mean trial wall (cluster start, imports, scheduling "
+                    "included)",
+        unit="%", median=ours, p25=ours, p75=ours,
+        baseline_name="the same for the trials run in this process",
+        baseline_median=theirs, baseline_p25=theirs, baseline_p75=theirs,
+        limit=None if quick else 5.0, repeats=1,
+        extra={"Dask overhead per task [s]": round(per_task, 3),
+               "mean trial wall [s]": round(float(dask_run["task_walls"].mean()), 2),
+               "same numbers as in this process": dask_run["numbers"] ==
+               local_run["numbers"]},
+    )
