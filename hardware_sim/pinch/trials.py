@@ -22,6 +22,8 @@ import time
 
 import numpy as np
 
+from drake_slide.units import mm_deg
+
 __all__ = [
     "error_array",
     "planning_time_array",
@@ -37,11 +39,6 @@ __all__ = [
 def trial_seed(seed: int, index: int) -> int:
     """The station's ``random_seed`` of trial ``index`` in a set seeded ``seed``."""
     return 1000 * int(seed) + int(index)
-
-
-def _mm_deg(e):
-    return None if e is None else [float(e[0] * 1e3), float(e[1] * 1e3),
-                                   float(math.degrees(e[2]))]
 
 
 def trial_start(index: int, *, seed: int, position_spread: float = 0.003,
@@ -79,7 +76,7 @@ def run_trial(index: int, r_init=None, *, seed: int, iterations: int = 3,
     scenario.visualization.meshcat = False
     scenario.visualization.replay_html = ""
     out = {"trial": int(index), "random_seed": scenario.random_seed,
-           "r_init_mm_mm_deg": _mm_deg(r_init)}
+           "r_init_mm_mm_deg": mm_deg(r_init)}
     try:
         run = run_regrasp(scenario=scenario, iterations=iterations)
     except ValueError as error:  # a plan refused by the executor, an invalid placement
