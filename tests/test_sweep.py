@@ -151,3 +151,15 @@ def test_interrupted_sweep_resumes_without_repeating_finished_trials(tmp_path, c
     assert [c["trials"] for c in cells] == [1, 1]
     for name in second["files"]:
         assert (out / name).stat().st_size > 0, name
+
+
+def test_unreachable_scheduler_is_a_one_line_error(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    code = main(["sweep", "--fields", "{contact.friction: [0.17]}", "--n", "1",
+                 "--engine", "dask", "--scheduler", "tcp://127.0.0.1:9",
+                 "--out", str(tmp_path / "sweep")])
+    assert code == 2
+    lines = [line for line in capsys.readouterr().err.splitlines()
+             if line.startswith("drake-slide sweep: error")]
+    assert lines == ["drake-slide sweep: error: scheduler = 'tcp://127.0.0.1:9': no Dask "
+                     "scheduler answered within 5 s " + lines[0].split(" 5 s ", 1)[1]], lines

@@ -1,4 +1,4 @@
-"""Tests of the repeatability trials (hardware_sim/trials.py, commands_trials.py)."""
+"""Tests of the repeatability trials (hardware_sim/pinch/trials.py, app/commands/trials.py)."""
 
 import json
 
@@ -43,17 +43,22 @@ def test_same_seed_same_numbers(in_process):
     assert again["r_init_mm_mm_deg"] == in_process[1]["r_init_mm_mm_deg"]
 
 
-def test_trials_cli_with_worker_processes_gives_the_same_numbers(in_process, tmp_path, capsys):
+@pytest.mark.parametrize("engine", ["local", "dask"])
+def test_trials_cli_with_worker_processes_gives_the_same_numbers(in_process, tmp_path, capsys,
+                                                                 engine):
+    if engine == "dask":
+        pytest.importorskip("distributed")
     out = tmp_path / "trials"
     code = main(["trials", "--n", "2", "--iterations", "1", "--workers", "2", "--seed",
-                 str(SEED), "--out", str(out), "--scenario-text", FAST, "--json"])
+                 str(SEED), "--out", str(out), "--scenario-text", FAST, "--json",
+                 "--engine", engine])
     assert code == 0
     printed = json.loads(capsys.readouterr().out)
     summary = json.loads((out / "summary.json").read_text())
     assert printed["statistics"] == summary["statistics"]
-    assert summary["workers"] == 2
+    assert summary["workers"] == 2 and summary["engine"]["kind"] == engine
     for ours, theirs in zip(summary["trials"], in_process):
-        assert _errors(ours) == _errors(theirs), "worker processes changed the numbers"
+        assert _errors(ours) == _errors(theirs), f"{engine} workers changed the numbers"
     for name in summary["files"]:
         assert (out / name).stat().st_size > 0, name
 
@@ -62,6 +67,8 @@ def test_trials_cli_with_worker_processes_gives_the_same_numbers(in_process, tmp
     (["--workers", "0"], "--workers = 0 breaks '>= 1'"),
     (["--n", "0"], "--n = 0 breaks '>= 1'"),
     (["--seed", "-1"], "--seed = -1 breaks '>= 0'"),
+    (["--scheduler", "tcp://127.0.0.1:9"], "--scheduler = 'tcp://127.0.0.1:9' needs "
+                                           "--engine dask"),
 ])
 def test_trials_cli_bad_input_names_the_argument(tmp_path, capsys, argv, message):
     assert main(["trials", "--out", str(tmp_path), *argv]) == 2

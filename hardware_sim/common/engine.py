@@ -245,10 +245,13 @@ def _connect(engine: Engine):
     distributed = _import_distributed()
     if engine.scheduler:
         address = str(engine.scheduler).strip()
+        if "://" not in address:
+            address = "tcp://" + address
+        _probe(address, engine.connect_timeout)
         try:
             client = distributed.Client(address, timeout=engine.connect_timeout,
                                         set_as_default=False)
-        except (OSError, TimeoutError, ValueError) as error:
+        except Exception as error:  # OSError, TimeoutError, or a peer that is not Dask
             raise ValueError(
                 f"scheduler = {address!r}: no Dask scheduler answered within "
                 f"{engine.connect_timeout:g} s ({_one_line(error)})") from None
@@ -261,6 +264,28 @@ def _connect(engine: Engine):
             dashboard_address=None, silence_logs=logging.ERROR)
         client = distributed.Client(cluster, set_as_default=False)
     return client, cluster
+
+
+def _probe(address: str, timeout: float) -> None:
+    """Fail fast (refused, unknown host, no answer within ``timeout``) before Dask's own
+    connection retries, which take several times ``timeout``."""
+    import socket
+
+    from distributed.comm import get_address_host_port
+
+    if not address.startswith(("tcp://", "tls://")):
+        return
+    try:
+        host, port = get_address_host_port(address)
+    except ValueError as error:
+        raise ValueError(f"scheduler = {address!r} breaks 'an address like "
+                         f"tcp://host:8786' ({_one_line(error)})") from None
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as error:
+        raise ValueError(f"scheduler = {address!r}: no Dask scheduler answered within "
+                         f"{timeout:g} s ({_one_line(error)})") from None
 
 
 def _run_dask(function, tasks, engine, progress, report) -> dict[str, TaskOutcome]:

@@ -20,8 +20,9 @@ Each configuration runs once (a run is minutes on a shared machine). The machine
 cores are shared, so scaling numbers are a lower bound of what an idle machine gives:
 ``cpu_count``, the load average at the start, and the trials' CPU time over their wall
 time (< 1 when other processes take the cores) are reported beside them. ``--quick``
-runs 4 trials of a 0.2 s station hold (:func:`~hardware_sim.pinch.trials.run_hold`)
-instead (no targets).
+runs 8 station holds of 0.5 s (:func:`~hardware_sim.pinch.trials.run_hold`: build the
+station, simulate with motion capture and CAF; no planning) instead, with the same
+targets (the overhead target then holds against a task ~10x shorter than a trial).
 """
 
 from __future__ import annotations
@@ -49,7 +50,8 @@ def bench_tasks(quick: bool):
     from hardware_sim.pinch.trials import run_hold, run_trial
 
     if quick:
-        return run_hold, [Task(f"hold{i}", dict(seed=i, duration=0.2)) for i in range(4)]
+        return run_hold, [Task(f"hold{i}", dict(seed=i, duration=0.5))
+                          for i in range(TRIALS)]
     return run_trial, [Task(f"trial{i}", dict(index=i, seed=SEED, iterations=1,
                                               scenario_text=TRIAL_TEXT))
                        for i in range(TRIALS)]
@@ -88,7 +90,7 @@ def _scaling(name: str, kind: str, baseline_kind: str, quick: bool) -> BenchResu
         unit="s", median=two["wall"], p25=two["wall"], p75=two["wall"],
         baseline_name=f"the same on {Engine(baseline_kind, workers=1).describe()}",
         baseline_median=one["wall"], baseline_p25=one["wall"], baseline_p75=one["wall"],
-        limit=None if quick else one["wall"] / 1.8, repeats=1,
+        limit=one["wall"] / 1.8, repeats=1,
         extra={"speedup (1 worker / 2 workers)": round(speedup, 2),
                "same numbers with 1 and 2 workers": same,
                "mean trial wall [s] (1 worker, 2 workers)": (
@@ -132,7 +134,7 @@ def bench_dask_overhead(quick: bool) -> BenchResult:
         unit="%", median=ours, p25=ours, p75=ours,
         baseline_name="the same for the trials run in this process",
         baseline_median=theirs, baseline_p25=theirs, baseline_p75=theirs,
-        limit=None if quick else 5.0, repeats=1,
+        limit=5.0, repeats=1,
         extra={"Dask overhead per task [s]": round(per_task, 3),
                "mean trial wall [s]": round(float(dask_run["task_walls"].mean()), 2),
                "same numbers as in this process": dask_run["numbers"] ==

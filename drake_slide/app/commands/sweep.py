@@ -186,8 +186,15 @@ def run(args) -> int:
         def report(message):
             sys.stderr.write("\n" + message + "\n")
 
-        if todo:
-            run_sweep(sweep, engine=engine, done=done, progress=progress, report=report)
+        try:
+            if todo:
+                run_sweep(sweep, engine=engine, done=done, progress=progress,
+                          report=report)
+        except KeyboardInterrupt:
+            kept = len({r["task_id"] for r in read_table(table)} & planned_ids)
+            print(f"\ndrake-slide sweep: interrupted; {kept} of {len(planned)} trial(s) are "
+                  f"in {table}: run the same command again to resume", file=sys.stderr)
+            return 130
     wall = time.perf_counter() - start
     # The whole table, one row per task id (a rerun of a crashed task replaces it).
     rows_by_id = {}
