@@ -110,6 +110,9 @@ def test_table_round_trip_drops_a_row_cut_by_an_interrupt(tmp_path):
         f.write(rows[0]["task_id"] + ",0,1,0")  # a row cut short
     back = read_table(path)
     assert [r["task_id"] for r in back] == [r["task_id"] for r in rows]
+    append_rows(path, rows[1:], columns)  # the next row after the cut starts a new line
+    assert [r["task_id"] for r in read_table(path)] == [r["task_id"] for r in rows + rows[1:]]
+    path.write_text("".join(path.read_text().splitlines(keepends=True)[:3]))
     for ours, theirs in zip(back, rows):
         for key in columns:
             assert ours[key] == theirs[key], key

@@ -261,7 +261,7 @@ def _connect(engine: Engine):
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         cluster = distributed.LocalCluster(
             n_workers=engine.workers, threads_per_worker=1, processes=True,
-            dashboard_address=None, silence_logs=logging.ERROR)
+            dashboard_address=":0", silence_logs=logging.ERROR)
         client = distributed.Client(cluster, set_as_default=False)
     return client, cluster
 

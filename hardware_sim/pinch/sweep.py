@@ -434,11 +434,26 @@ def _header(path: Path) -> list[str] | None:
         return next(csv.reader(f), None)
 
 
+def _drop_partial_line(path: Path) -> None:
+    """Cut a last line left without its newline by an interrupted write (so the next row
+    starts on a line of its own; the cut trial runs again)."""
+    if not path.is_file() or path.stat().st_size == 0:
+        return
+    with path.open("rb+") as f:
+        f.seek(-1, 2)
+        if f.read(1) == b"\n":
+            return
+        f.seek(0)
+        keep = f.read().rfind(b"\n") + 1
+        f.truncate(keep)
+
+
 def append_rows(path: Path, rows: list[dict], columns: list[str]) -> None:
     """Append rows to the CSV at ``path`` (header first when it is new), flushed at once
     so an interrupted sweep keeps every finished trial. An existing file with other
     columns is rewritten with the union of both."""
     path = Path(path)
+    _drop_partial_line(path)
     header = _header(path)
     if header is not None and header != list(columns):
         old = read_table(path)

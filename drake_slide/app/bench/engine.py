@@ -10,11 +10,13 @@ execute, settle -- with a fast approach, as in the tests), through
   >= 1.8x faster, i.e. median <= baseline / 1.8.
 * ``engine.dask_scaling``: the same on an embedded Dask LocalCluster of 2 workers,
   beside a LocalCluster of 1 worker. Same target.
-* ``engine.dask_overhead``: Dask's per-task overhead in percent of a trial's wall time:
-  (wall of the 1-worker LocalCluster run - the sum of the trials' own wall times,
-  measured inside the worker) / 8 / mean trial wall. It includes the cluster start,
-  the workers' imports, scheduling and (de)serialisation. Baseline: the same for the
-  in-process run (its overhead is the loop and the progress callbacks). Target <= 5 %.
+* ``engine.dask_overhead``: Dask's per-task overhead in percent of a trial's wall time,
+  on a 1-worker LocalCluster (tasks run one after another): (time from the first result
+  to the last - the in-worker wall times of the later trials) / 7 / mean trial wall --
+  scheduling, (de)serialisation and result transfer. The one-time start-up (cluster,
+  worker imports; before the first result) is reported beside it, and the whole-run
+  overhead (wall - sum of trial walls) in percent of the trials' walls. Baseline: the
+  same for the trials run in this process. Target <= 5 %.
 
 Each configuration runs once (a run is minutes on a shared machine). The machine's 2
 cores are shared, so scaling numbers are a lower bound of what an idle machine gives:
@@ -63,15 +65,27 @@ def _run(kind: str, workers: int, quick: bool) -> dict:
     if key not in _RUNS:
         function, tasks = bench_tasks(quick)
         load = os.getloadavg()[0]
+        finished = []  # (time, task key) of each result, as it arrives
         start = time.perf_counter()
-        outcomes = run_tasks(function, tasks, engine=Engine(kind, workers=workers))
+        outcomes = run_tasks(function, tasks, engine=Engine(kind, workers=workers),
+                             progress=lambda outcome, done, total: finished.append(
+                                 (time.perf_counter(), outcome.task.key)))
         wall = time.perf_counter() - start
         failed = [o.task.key for o in outcomes if not o.ok]
         if failed:
             raise RuntimeError(f"bench tasks failed on {kind} x {workers}: {failed}")
         walls = np.array([o.result["wall_time_s"] for o in outcomes])
         cpus = np.array([o.result.get("cpu_time_s", np.nan) for o in outcomes])
+        by_key = {o.task.key: o.result["wall_time_s"] for o in outcomes}
+        # With one worker the tasks run one after another: from the first result to the
+        # last the worker should be busy with the later tasks only; the rest is the
+        # per-task overhead (scheduling, (de)serialisation, result transfer). Before the
+        # first result: start-up (cluster, worker imports) and the first task.
+        steady = ((finished[-1][0] - finished[0][0] - sum(by_key[k] for _, k in finished[1:]))
+                  / max(len(finished) - 1, 1))
+        startup = finished[0][0] - start - by_key[finished[0][1]]
         _RUNS[key] = {"wall": wall, "task_walls": walls, "task_cpu": cpus,
+                      "steady_overhead": steady, "startup": startup,
                       "load": load, "numbers": [o.result.get("final_error_true_mm_mm_deg",
                                                              o.result.get("object_estimate"))
                                                 for o in outcomes]}
@@ -92,6 +106,10 @@ def _scaling(name: str, kind: str, baseline_kind: str, quick: bool) -> BenchResu
         baseline_median=one["wall"], baseline_p25=one["wall"], baseline_p75=one["wall"],
         limit=one["wall"] / 1.8, repeats=1,
         extra={"speedup (1 worker / 2 workers)": round(speedup, 2),
+               "speedup without the start-up (pool/cluster start, worker imports)": round(
+                   (one["wall"] - one["startup"]) / (two["wall"] - two["startup"]), 2),
+               "start-up [s] (1 worker, 2 workers)": (round(one["startup"], 2),
+                                                      round(two["startup"], 2)),
                "same numbers with 1 and 2 workers": same,
                "mean trial wall [s] (1 worker, 2 workers)": (
                    round(float(np.mean(one["task_walls"])), 2),
@@ -120,23 +138,26 @@ def bench_dask_scaling(quick: bool) -> BenchResult:
           "(target <= 5 %)")
 def bench_dask_overhead(quick: bool) -> BenchResult:
     def overhead(run):
-        walls = run["task_walls"]
-        return 100.0 * (run["wall"] - walls.sum()) / len(walls) / walls.mean()
+        return 100.0 * run["steady_overhead"] / run["task_walls"].mean()
 
     dask_run, local_run = _run("dask", 1, quick), _run("local", 1, quick)
     ours, theirs = overhead(dask_run), overhead(local_run)
-    per_task = (dask_run["wall"] - dask_run["task_walls"].sum()) / len(dask_run["task_walls"])
     return BenchResult(
         name="engine.dask_overhead",
-        description="(1-worker LocalCluster wall - sum of in-worker trial walls) / trials, "
-                    "in % of the mean trial wall (cluster start, imports, scheduling "
-                    "included)",
+        description="per-task overhead of a 1-worker LocalCluster in % of the mean task "
+                    "wall: (time from the first result to the last - the later tasks' "
+                    "in-worker walls) / (tasks - 1)",
         unit="%", median=ours, p25=ours, p75=ours,
         baseline_name="the same for the trials run in this process",
         baseline_median=theirs, baseline_p25=theirs, baseline_p75=theirs,
         limit=5.0, repeats=1,
-        extra={"Dask overhead per task [s]": round(per_task, 3),
-               "mean trial wall [s]": round(float(dask_run["task_walls"].mean()), 2),
+        extra={"Dask overhead per task [s]": round(dask_run["steady_overhead"], 3),
+               "one-time start-up: cluster, worker imports [s]": round(
+                   dask_run["startup"], 2),
+               "start-up + per-task overhead over the whole run, % of the tasks' walls": round(
+                   100.0 * (dask_run["wall"] - dask_run["task_walls"].sum())
+                   / dask_run["task_walls"].sum(), 1),
+               "mean task wall [s]": round(float(dask_run["task_walls"].mean()), 2),
                "same numbers as in this process": dask_run["numbers"] ==
                local_run["numbers"]},
     )

@@ -18,7 +18,8 @@ are refused before any trial starts. Writes to ``--out``:
   ``sweep_iterations.png`` (error per iteration, cf. Fig. 4.17).
 
 Exit code 0 when every trial's task ran (a regrasp that fails is a result), 1 when a
-task failed twice, 2 for bad input.
+task failed twice, 2 for bad input, 130 when interrupted (Ctrl-C: the table, summary and
+figures are written from the trials finished so far).
 """
 
 from __future__ import annotations
@@ -186,15 +187,13 @@ def run(args) -> int:
         def report(message):
             sys.stderr.write("\n" + message + "\n")
 
+        interrupted = False
         try:
             if todo:
                 run_sweep(sweep, engine=engine, done=done, progress=progress,
                           report=report)
         except KeyboardInterrupt:
-            kept = len({r["task_id"] for r in read_table(table)} & planned_ids)
-            print(f"\ndrake-slide sweep: interrupted; {kept} of {len(planned)} trial(s) are "
-                  f"in {table}: run the same command again to resume", file=sys.stderr)
-            return 130
+            interrupted = True
     wall = time.perf_counter() - start
     # The whole table, one row per task id (a rerun of a crashed task replaces it).
     rows_by_id = {}
@@ -219,12 +218,18 @@ def run(args) -> int:
         "engine": {"kind": engine.kind, "workers": engine.workers,
                    "scheduler": engine.scheduler, "description": engine.describe()},
         "trials_run_now": todo, "trials_resumed": len(done), "wall_time_s": wall,
+        "interrupted": interrupted,
         "statistics": stats,
         "files": files,
     }
     text = json.dumps(summary, indent=2)
     with atomic_path(out_dir / "summary.json") as tmp:
         tmp.write_text(text + "\n", encoding="utf-8")
+    if interrupted:
+        print(f"drake-slide sweep: interrupted; {stats['trials']} of "
+              f"{stats['trials_planned']} trial(s) are in {table} (summary and figures "
+              "written from them): run the same command again to resume", file=sys.stderr)
+        return 130
     if args.json:
         print(text)
     else:
