@@ -118,7 +118,7 @@ def run_hold(*, seed: int, duration: float = 0.05, scenario_name: str = "Default
     from hardware_sim.pinch.scenario import load_scenario
     from hardware_sim.pinch.station import build_station
 
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     scenario = load_scenario(scenario_name=scenario_name, scenario_text=scenario_text)
     scenario.random_seed = int(seed)
     scenario.visualization.meshcat = False
@@ -132,7 +132,8 @@ def run_hold(*, seed: int, duration: float = 0.05, scenario_name: str = "Default
         station.ground_truth.GetMyContextFromRoot(context))
     return {"seed": int(seed), "object_estimate": [float(v) for v in estimate],
             "r_f_B_true": [float(v) for v in r_f_B],
-            "wall_time_s": time.perf_counter() - start}
+            "wall_time_s": time.perf_counter() - start,
+            "cpu_time_s": time.process_time() - cpu_start}
 
 
 def run_trials(n: int = 10, *, iterations: int = 3, workers: int = 2, seed: int = 0,
