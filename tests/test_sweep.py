@@ -113,7 +113,7 @@ def test_table_round_trip_drops_a_row_cut_by_an_interrupt(tmp_path):
     append_rows(path, rows[1:], columns)  # the next row after the cut starts a new line
     assert [r["task_id"] for r in read_table(path)] == [r["task_id"] for r in rows + rows[1:]]
     path.write_text("".join(path.read_text().splitlines(keepends=True)[:3]))
-    for ours, theirs in zip(back, rows):
+    for ours, theirs in zip(back, rows, strict=True):
         for key in columns:
             assert ours[key] == theirs[key], key
     assert [r["success"] for r in back] == [True, False]
@@ -146,7 +146,7 @@ def test_interrupted_sweep_resumes_without_repeating_finished_trials(tmp_path, c
     assert (second["trials_run_now"], second["trials_resumed"]) == (1, 1)
     again = read_table(table)
     assert len(again) == 2
-    for ours, theirs in zip(again, rows):
+    for ours, theirs in zip(again, rows, strict=True):
         for key in ("task_id", "final_x_mm", "final_y_mm", "final_theta_deg", "success"):
             assert ours[key] == theirs[key], f"{key}: the rerun changed the numbers"
     assert ours["wall_time_s"] != theirs["wall_time_s"], "the second trial did not rerun"

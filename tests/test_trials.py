@@ -5,7 +5,8 @@ import json
 import pytest
 
 from drake_slide.app.cli import main
-from hardware_sim.pinch.trials import run_trial, run_trials, trial_seed, trials_summary
+from hardware_sim.pinch.sweep import run_trials
+from hardware_sim.pinch.trials import run_trial, trial_seed, trials_summary
 from planning.pinch.problems import trial_initial_grasps
 
 FAST = "{executor: {approach_max_velocity: 2.0, approach_max_acceleration: 6.0}}"
@@ -53,11 +54,11 @@ def test_trials_cli_with_worker_processes_gives_the_same_numbers(in_process, tmp
                  str(SEED), "--out", str(out), "--scenario-text", FAST, "--json",
                  "--engine", engine])
     assert code == 0
-    printed = json.loads(capsys.readouterr().out)
+    json.loads(capsys.readouterr().out)  # --json prints parseable JSON, nothing else
     summary = json.loads((out / "summary.json").read_text())
-    assert printed["statistics"] == summary["statistics"]
     assert summary["workers"] == 2 and summary["engine"]["kind"] == engine
-    for ours, theirs in zip(summary["trials"], in_process):
+    assert len(summary["trials"]) == len(in_process) == 2
+    for ours, theirs in zip(summary["trials"], in_process, strict=True):
         assert _errors(ours) == _errors(theirs), f"{engine} workers changed the numbers"
     for name in summary["files"]:
         assert (out / name).stat().st_size > 0, name

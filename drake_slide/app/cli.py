@@ -19,6 +19,7 @@ from drake_slide.app.commands import (
     identify,
     iterate,
     limit_surface,
+    loop_compare,
     one_dof,
     plan,
     regrasp,
@@ -32,6 +33,8 @@ from drake_slide.app.commands import (
 SUBCOMMANDS = (
     ("regrasp", regrasp,
      "main job: plan and execute the thesis' pinch regrasp on the simulated ERIN station"),
+    ("loop-compare", loop_compare,
+     "loop modes (open, estimate, feedback, both) over true frictions on the station"),
     ("trials", trials,
      "repeatability: seeded three-iteration regrasp trials on the station, in parallel"),
     ("sweep", sweep,

@@ -58,6 +58,7 @@ __all__ = [
     "random_cells",
     "read_table",
     "run_sweep",
+    "run_trials",
     "sweep_summary",
     "table_columns",
     "task_id",
@@ -209,6 +210,8 @@ class Sweep:
     scenario_name: str = "Default"
     scenario_text: str = "{}"
     cells: list = dataclasses.field(default_factory=lambda: [{}])
+    # Loop mode of every trial (hardware_sim.pinch.regrasp.LOOP_MODES).
+    loop: str = "open"
 
     @property
     def fields(self) -> list[str]:
@@ -237,6 +240,8 @@ class Sweep:
             key = {"trial.grasp_position_spread": "position_spread",
                    "trial.grasp_angle_spread_deg": "angle_spread_deg"}[name]
             inputs[key] = float(cell.get(name, default))
+        if self.loop != "open":  # open-loop task ids stay as they were
+            inputs["loop"] = self.loop
         return inputs
 
     def validate(self) -> None:
@@ -251,6 +256,10 @@ class Sweep:
                 raise ValueError(f"{name} = {value!r} breaks 'an integer >= {low}'")
         if not self.cells:
             raise ValueError("cells = [] breaks 'at least one cell'")
+        from hardware_sim.pinch.regrasp import LOOP_MODES
+
+        if self.loop not in LOOP_MODES:
+            raise ValueError(f"loop = {self.loop!r} is not one of {list(LOOP_MODES)}")
         base = self._base()
 
         def load(fields: dict, what: str) -> None:
@@ -341,6 +350,28 @@ def run_sweep(sweep: Sweep, *, engine: Engine, done: Iterable[str] = (),
     outcomes = run_tasks(run_trial, [p[2] for p in todo], engine=engine, progress=each,
                          report=report)
     return [(p, trial_of(o)) for p, o in zip(todo, outcomes)]
+
+
+def run_trials(n: int = 10, *, iterations: int = 3, workers: int = 2, seed: int = 0,
+               scenario_name: str = "Default", scenario_text: str = "{}",
+               progress=None, engine=None, loop: str = "open") -> list[dict]:
+    """Run ``n`` seeded trials (:mod:`hardware_sim.pinch.trials`) as a one-cell sweep
+    (:func:`run_sweep`) on ``engine`` (default: a local pool of
+    ``workers`` processes); ``progress(done, n, trial)`` is called as each finishes.
+    Returns the trials in index order."""
+    for name, value, low in (("n", n, 1), ("iterations", iterations, 1),
+                             ("workers", workers, 1), ("seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ValueError(f"{name} = {value!r} breaks 'an integer >= {low}'")
+    sweep = Sweep(n=n, iterations=iterations, seed=seed, scenario_name=scenario_name,
+                  scenario_text=scenario_text, loop=loop)
+    engine = Engine("local", workers=min(workers, n)) if engine is None else engine
+
+    def each(done, total, planned, trial):
+        if progress is not None:
+            progress(done, total, trial)
+
+    return [trial for _, trial in run_sweep(sweep, engine=engine, progress=each)]
 
 
 # --- the results table ----------------------------------------------------------------

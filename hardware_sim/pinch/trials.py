@@ -9,8 +9,8 @@ order, so the same seed gives the same errors whatever ``workers`` is (planning 
 times are measured, so they vary).
 
 :func:`run_trial` is the unit of work (top level; its arguments are plain data, so it
-runs in any worker process, which builds its own station); :func:`run_trials` runs a set
-as a one-cell sweep (:mod:`hardware_sim.pinch.sweep`) on an engine of
+runs in any worker process, which builds its own station);
+:func:`hardware_sim.pinch.sweep.run_trials` runs a set as a one-cell sweep on an engine of
 :mod:`hardware_sim.common.engine`: a local process pool (or this process for
 ``workers=1``) or a Dask cluster.
 """
@@ -29,7 +29,6 @@ __all__ = [
     "planning_time_array",
     "run_hold",
     "run_trial",
-    "run_trials",
     "trial_seed",
     "trial_start",
     "trials_summary",
@@ -54,13 +53,15 @@ def trial_start(index: int, *, seed: int, position_spread: float = 0.003,
 
 def run_trial(index: int, r_init=None, *, seed: int, iterations: int = 3,
               scenario_name: str = "Default", scenario_text: str = "{}",
-              position_spread: float = 0.003, angle_spread_deg: float = 3.0) -> dict:
+              position_spread: float = 0.003, angle_spread_deg: float = 3.0,
+              loop: str = "open") -> dict:
     """One trial: station from the scenario with the object at ``r_init`` [m, m, rad]
     (default :func:`trial_start` of ``(index, seed)`` with the spreads [m], [deg]),
     ``iterations`` plan-and-execute iterations to the thesis goal. Every argument is
     plain data, so the call runs in any worker process (it builds its own station).
     Returns JSON-ready numbers; a failed experiment or a refused plan is reported
-    (``completed`` False, ``failure``), not raised."""
+    (``completed`` False, ``failure``), not raised. ``loop``: see
+    :data:`hardware_sim.pinch.regrasp.LOOP_MODES`."""
     from hardware_sim.pinch.regrasp import run_regrasp, summarise
     from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
 
@@ -78,7 +79,7 @@ def run_trial(index: int, r_init=None, *, seed: int, iterations: int = 3,
     out = {"trial": int(index), "random_seed": scenario.random_seed,
            "r_init_mm_mm_deg": mm_deg(r_init)}
     try:
-        run = run_regrasp(scenario=scenario, iterations=iterations)
+        run = run_regrasp(scenario=scenario, iterations=iterations, loop=loop)
     except ValueError as error:  # a plan refused by the executor, an invalid placement
         out.update(completed=False, failure=str(error), iterations=[],
                    wall_time_s=time.perf_counter() - start,
@@ -98,6 +99,8 @@ def run_trial(index: int, r_init=None, *, seed: int, iterations: int = 3,
             "sim_time_s": row["sim_time_s"],
             "wall_time_s": row["wall_time_s"],
             "hand_tracking_mean_abs_mm_mm_deg": row.get("hand_tracking_mean_abs_mm_mm_deg"),
+            **{key: row[key] for key in ("planned_mu", "friction_estimate", "feedback")
+               if key in row},
         } for row in summary["iterations"]],
         final_error_true_mm_mm_deg=summary["final_error_true_mm_mm_deg"],
         within_few_mm_few_deg=summary["thesis_comparison"]["within"],
@@ -134,31 +137,6 @@ def run_hold(*, seed: int, duration: float = 0.05, scenario_name: str = "Default
             "r_f_B_true": [float(v) for v in r_f_B],
             "wall_time_s": time.perf_counter() - start,
             "cpu_time_s": time.process_time() - cpu_start}
-
-
-def run_trials(n: int = 10, *, iterations: int = 3, workers: int = 2, seed: int = 0,
-               scenario_name: str = "Default", scenario_text: str = "{}",
-               progress=None, engine=None) -> list[dict]:
-    """Run ``n`` seeded trials (see the module notes) as a one-cell sweep
-    (:func:`hardware_sim.pinch.sweep.run_sweep`) on ``engine`` (default: a local pool of
-    ``workers`` processes); ``progress(done, n, trial)`` is called as each finishes.
-    Returns the trials in index order."""
-    from hardware_sim.common.engine import Engine
-    from hardware_sim.pinch.sweep import Sweep, run_sweep
-
-    for name, value, low in (("n", n, 1), ("iterations", iterations, 1),
-                             ("workers", workers, 1), ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ValueError(f"{name} = {value!r} breaks 'an integer >= {low}'")
-    sweep = Sweep(n=n, iterations=iterations, seed=seed, scenario_name=scenario_name,
-                  scenario_text=scenario_text)
-    engine = Engine("local", workers=min(workers, n)) if engine is None else engine
-
-    def each(done, total, planned, trial):
-        if progress is not None:
-            progress(done, total, trial)
-
-    return [trial for _, trial in run_sweep(sweep, engine=engine, progress=each)]
 
 
 def _stats(values) -> dict | None:

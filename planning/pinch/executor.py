@@ -15,7 +15,7 @@ import numpy as np
 
 from planning.pinch.plan import DynamicRegraspPlan
 
-__all__ = ["ExecutionResult", "ExecutionTrace", "RegraspExecutor"]
+__all__ = ["ExecutionResult", "ExecutionTrace", "RegraspExecutor", "SlideFeedbackReport"]
 
 
 @dataclasses.dataclass
@@ -44,6 +44,35 @@ class ExecutionTrace:
             if value is not None and np.shape(value) != (n, 3):
                 raise ValueError(f"ExecutionTrace.{name} has shape {np.shape(value)}, "
                                  f"expected ({n}, 3) for {n} samples")
+
+
+@dataclasses.dataclass
+class SlideFeedbackReport:
+    """What the feedback during the slide did in one execution (counts of control ticks)."""
+
+    # Ticks that used the r_f^B estimate (closed loop).
+    ticks_active: int
+    # Ticks whose correction a Table 4.1 rate limit clipped.
+    ticks_saturated: int
+    # Ticks in the feedback window without a usable estimate (stale, too old, missing):
+    # those ran the open-loop plan.
+    ticks_stale: int
+    # Switches from closed loop to the open-loop fallback inside the window.
+    fallbacks: int
+    # Largest r_f^B position error used and largest hand correction [m] (running
+    # maxima of the station's feedback system since it was built).
+    max_error_xy: float
+    max_correction_xy: float
+    # Rate of the feedback [Hz].
+    rate_hz: float
+
+    @property
+    def fell_back(self) -> bool:
+        """True when some of the window ran open loop for want of an estimate."""
+        return self.ticks_stale > 0
+
+    def summary(self) -> dict:
+        return {**dataclasses.asdict(self), "fell_back_to_open_loop": self.fell_back}
 
 
 @dataclasses.dataclass
@@ -86,6 +115,8 @@ class ExecutionResult:
     joint_tracking_max_abs: np.ndarray | None = None
     # Stick/slip switching events of an event-based simulator (analytic executor).
     events: list = dataclasses.field(default_factory=list)
+    # The feedback during the slide, when the executor ran it (None: open loop).
+    feedback: SlideFeedbackReport | None = None
 
     def final_error(self, r_goal, *, truth: bool = True) -> np.ndarray:
         """Final relative pose minus ``r_goal`` [m, m, rad] (ground truth or measured)."""

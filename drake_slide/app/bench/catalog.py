@@ -6,7 +6,7 @@ this package is listed.
 
 from __future__ import annotations
 
-from drake_slide.app.bench import caf, engine, mechanics, planner, spring, station
+from drake_slide.app.bench import caf, engine, feedback, mechanics, planner, spring, station
 from drake_slide.app.bench.harness import collect
 
 __all__ = ["MODULES", "registry"]
@@ -14,6 +14,7 @@ __all__ = ["MODULES", "registry"]
 MODULES = (
     mechanics,  # limit surfaces, pinch model, analytic pinch simulator
     caf,  # constant acceleration filter
+    feedback,  # slide feedback control tick (issue 14)
     planner,  # 15-variable dynamic regrasp program
     spring,  # FCmap and parameter identification (ch. 5)
     station,  # station real-time factor, main job wall time

@@ -87,6 +87,10 @@ def add_arguments(parser) -> None:
                              f"{', '.join(scenario_names())})")
     parser.add_argument("--scenario-text", default="{}", metavar="YAML",
                         help="YAML overriding base scenario fields")
+    parser.add_argument("--loop", default="open", choices=("open", "estimate", "feedback",
+                                                            "both"),
+                        help="loop mode of every trial (default open; see drake-slide "
+                             "regrasp --help)")
     add_engine_arguments(parser)
     parser.add_argument("--out", default="out/sweep", metavar="DIR",
                         help="output folder; a sweep run again on it resumes (default "
@@ -112,7 +116,7 @@ def build_sweep(args):
         cells = grid_cells(fields)
     sweep = Sweep(n=args.n, iterations=args.iterations, seed=args.seed,
                   scenario_name=args.scenario, scenario_text=args.scenario_text,
-                  cells=cells)
+                  cells=cells, loop=args.loop)
     sweep.validate()
     return sweep, fields
 
@@ -214,6 +218,7 @@ def run(args) -> int:
         "job": "sweep",
         "fields": fields, "samples": args.samples, "sample_seed": args.sample_seed,
         "n": sweep.n, "iterations": sweep.iterations, "seed": sweep.seed,
+        "loop": sweep.loop,
         "scenario": {"name": sweep.scenario_name, "text": sweep.scenario_text},
         "engine": {"kind": engine.kind, "workers": engine.workers,
                    "scheduler": engine.scheduler, "description": engine.describe()},

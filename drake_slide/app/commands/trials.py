@@ -45,6 +45,10 @@ def add_arguments(parser) -> None:
                         help="output folder (default out/trials)")
     parser.add_argument("--json", action="store_true",
                         help="print summary.json on stdout instead of the table")
+    parser.add_argument("--loop", default="open", choices=("open", "estimate", "feedback",
+                                                            "both"),
+                        help="loop mode of every trial (default open; see drake-slide "
+                             "regrasp --help)")
 
 
 def format_table(stats: dict) -> str:
@@ -90,7 +94,8 @@ def run(args) -> int:
         raise ValueError(f"--seed = {args.seed} breaks '>= 0'")
     # A one-cell sweep: the same tasks, engines and results table as drake-slide sweep.
     sweep = Sweep(n=args.n, iterations=args.iterations, seed=args.seed,
-                  scenario_name=args.scenario, scenario_text=args.scenario_text)
+                  scenario_name=args.scenario, scenario_text=args.scenario_text,
+                  loop=args.loop)
     sweep.validate()
     engine = engine_from_args(args, tasks=args.n)
     workers = engine.workers
@@ -123,6 +128,7 @@ def run(args) -> int:
         "engine": {"kind": engine.kind, "workers": engine.workers,
                    "scheduler": engine.scheduler, "description": engine.describe()},
         "scenario": {"name": args.scenario, "text": args.scenario_text},
+        **({"loop": args.loop} if args.loop != "open" else {}),
         "wall_time_s": wall,
         "statistics": stats,
         "trials": trials,

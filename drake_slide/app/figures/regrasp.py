@@ -21,9 +21,10 @@ import math
 
 import numpy as np
 
-from drake_slide.app.figures.pinch import _new_figure, save_figure
+from drake_slide.app.figures import new_figure, save_figure
 
 __all__ = [
+    "feedback_comparison_figure",
     "finger_tracking_figure",
     "iterations_figure",
     "planning_time_figure",
@@ -59,7 +60,7 @@ def relative_pose_figure(record, *, title: str = ""):
     measured = np.array(e.r_f_B_measured, float).reshape(-1, 3)
     t_true = np.zeros(0) if e.trace is None else np.asarray(e.trace.t, float)
     true = np.zeros((0, 3)) if e.trace is None else np.asarray(e.trace.r_f_B, float)
-    fig = _new_figure(6.4, 6.6)
+    fig = new_figure(6.4, 6.6)
     axes = fig.subplots(3, 1, sharex=True)
     for i, ax in enumerate(axes):
         _shade(ax, plan)
@@ -94,7 +95,7 @@ def finger_tracking_figure(record, *, title: str = ""):
     window = (t >= 0.0) & (t <= plan.total_time)
     planned_at = _sample(plan.q_hand, t[window])
     error = actual[window] - planned_at
-    fig = _new_figure(10.0, 6.6)
+    fig = new_figure(10.0, 6.6)
     axes = fig.subplots(3, 2, sharex=True)
     for i in range(3):
         ax, ax_e = axes[i]
@@ -125,7 +126,7 @@ def finger_tracking_figure(record, *, title: str = ""):
 def iterations_figure(records, *, title: str = ""):
     """Fig. 4.15: planned (dashed) and actual (solid: ground truth; faint: vision + CAF)
     r_f^B per iteration in (x, y, theta); triangles start, circles end; two viewpoints."""
-    fig = _new_figure(11.0, 5.2)
+    fig = new_figure(11.0, 5.2)
     views = ((22, -60), (8, 30))
     axes = [fig.add_subplot(1, 2, k + 1, projection="3d") for k in range(2)]
     colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
@@ -192,7 +193,7 @@ def trial_errors_figure(errors, *, title: str = ""):
     errors = np.asarray(errors, float)
     n_groups = errors.shape[1]
     labels = ["start"] + [f"after {k}" for k in range(n_groups - 1)]
-    fig = _new_figure(10.0, 3.8)
+    fig = new_figure(10.0, 3.8)
     axes = fig.subplots(1, 3)
     for i, ax in enumerate(axes):
         groups = [errors[:, g, i][np.isfinite(errors[:, g, i])] for g in range(n_groups)]
@@ -210,12 +211,43 @@ def planning_time_figure(times, *, title: str = ""):
     [s] with NaN for iterations that did not run."""
     times = np.asarray(times, float)
     labels = [f"iteration {k}" for k in range(times.shape[1])]
-    fig = _new_figure(5.2, 3.8)
+    fig = new_figure(5.2, 3.8)
     ax = fig.add_subplot(1, 1, 1)
     groups = [times[:, k][np.isfinite(times[:, k])] for k in range(times.shape[1])]
     _boxes(ax, groups, labels, _ITER_COLORS[1:])
     ax.set_ylabel("planning time [s]")
     fig.suptitle(title or f"Planning time over {times.shape[0]} trials (red: mean; cf. "
                           "thesis Fig. 4.18)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def feedback_comparison_figure(traces: dict, *, title: str = ""):
+    """The first regrasp's r_f^B(t) with and without feedback during the slide (cf. thesis
+    Fig. 4.13): ``traces`` maps a label (e.g. "open loop", "feedback") to a trace dict of
+    :func:`hardware_sim.pinch.loop_comparison.run_case` (``first_trace``); the plan of
+    the first trace is drawn red dashed, each run's ground truth solid."""
+    fig = new_figure(6.4, 6.6)
+    axes = fig.subplots(3, 1, sharex=True)
+    colours = ("k", "tab:blue", "tab:orange", "tab:purple")
+    first = next(iter(traces.values()))
+    t0, t1 = first["sliding_interval"]
+    for i, ax in enumerate(axes):
+        ax.axvspan(t0, t1, color="tab:green", alpha=0.18, lw=0)
+        planned = np.asarray(first["r_planned"], float)
+        ax.plot(first["t"], planned[:, i] * _SCALE[i], "r--", lw=1.5, label="reference (plan)")
+        for colour, (label, trace) in zip(colours, traces.items()):
+            true = np.asarray(trace["r_true"], float)
+            values = true[:, i] * _SCALE[i]
+            if i == 2:
+                values = _near(true[:, 2], planned[0, 2]) * _SCALE[2]
+            ax.plot(trace["t"], values, color=colour, lw=1.0, label=f"{label} (ground truth)")
+        ax.axhline(float(planned[-1, i] * _SCALE[i]), color="0.6", lw=0.6, ls=":")
+        ax.set_ylabel(_LABELS[i])
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, loc="best")
+    axes[-1].set_xlabel("time on the plan's clock [s] (shaded: planned sliding phase)")
+    fig.suptitle(title or "First regrasp r_f^B(t), with and without slide feedback",
+                 fontsize=10)
     fig.tight_layout()
     return fig

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_slide.app.figures.pinch import _new_figure, save_figure
+from drake_slide.app.figures import new_figure, save_figure
 
 __all__ = ["cells_figure", "iteration_errors_figure", "save_figure"]
 
@@ -56,7 +56,7 @@ def cells_figure(summary: dict, *, grid: bool = True):
         values = _grid_axes(summary)
         shape = (len(values[0]), len(values[1]))
         if len(cells) == shape[0] * shape[1]:
-            fig = _new_figure(11.0, 4.2)
+            fig = new_figure(11.0, 4.2)
             axes = fig.subplots(1, 2)
             for ax, data, what, cmap in (
                     (axes[0], rate, "success rate [-]", "viridis"),
@@ -80,7 +80,7 @@ def cells_figure(summary: dict, *, grid: bool = True):
             fig.suptitle(title, fontsize=9)
             fig.tight_layout()
             return fig
-    fig = _new_figure(11.0, 3.8)
+    fig = new_figure(11.0, 3.8)
     axes = fig.subplots(1, 3)
     if grid and len(fields) == 1 and all(isinstance(c["fields"][fields[0]], int | float)
                                          for c in cells):
@@ -117,7 +117,7 @@ def cells_figure(summary: dict, *, grid: bool = True):
 
 def iteration_errors_figure(summary: dict):
     """Median position and |angle| error to the goal per iteration, one line per cell."""
-    fig = _new_figure(10.0, 3.8)
+    fig = new_figure(10.0, 3.8)
     axes = fig.subplots(1, 2)
     for cell in summary["cells"]:
         rows = cell["per_iteration"]
