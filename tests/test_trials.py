@@ -1,11 +1,12 @@
-"""Tests of the repeatability trials (hardware_sim/trials.py, commands_trials.py)."""
+"""Tests of the repeatability trials (hardware_sim/pinch/trials.py, app/commands/trials.py)."""
 
 import json
 
 import pytest
 
 from drake_slide.app.cli import main
-from hardware_sim.pinch.trials import run_trial, run_trials, trial_seed, trials_summary
+from hardware_sim.pinch.sweep import run_trials
+from hardware_sim.pinch.trials import run_trial, trial_seed, trials_summary
 from planning.pinch.problems import trial_initial_grasps
 
 FAST = "{executor: {approach_max_velocity: 2.0, approach_max_acceleration: 6.0}}"
@@ -43,17 +44,22 @@ def test_same_seed_same_numbers(in_process):
     assert again["r_init_mm_mm_deg"] == in_process[1]["r_init_mm_mm_deg"]
 
 
-def test_trials_cli_with_worker_processes_gives_the_same_numbers(in_process, tmp_path, capsys):
+@pytest.mark.parametrize("engine", ["local", "dask"])
+def test_trials_cli_with_worker_processes_gives_the_same_numbers(in_process, tmp_path, capsys,
+                                                                 engine):
+    if engine == "dask":
+        pytest.importorskip("distributed")
     out = tmp_path / "trials"
     code = main(["trials", "--n", "2", "--iterations", "1", "--workers", "2", "--seed",
-                 str(SEED), "--out", str(out), "--scenario-text", FAST, "--json"])
+                 str(SEED), "--out", str(out), "--scenario-text", FAST, "--json",
+                 "--engine", engine])
     assert code == 0
     json.loads(capsys.readouterr().out)  # --json prints parseable JSON, nothing else
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["workers"] == 2
+    assert summary["workers"] == 2 and summary["engine"]["kind"] == engine
     assert len(summary["trials"]) == len(in_process) == 2
     for ours, theirs in zip(summary["trials"], in_process, strict=True):
-        assert _errors(ours) == _errors(theirs), "worker processes changed the numbers"
+        assert _errors(ours) == _errors(theirs), f"{engine} workers changed the numbers"
     for name in summary["files"]:
         assert (out / name).stat().st_size > 0, name
 
@@ -62,6 +68,8 @@ def test_trials_cli_with_worker_processes_gives_the_same_numbers(in_process, tmp
     (["--workers", "0"], "--workers = 0 breaks '1 <= workers <= 64'"),
     (["--n", "0"], "--n = 0 breaks '1 <= n <= 1000'"),
     (["--seed", "-1"], "--seed = -1 breaks '>= 0'"),
+    (["--scheduler", "tcp://127.0.0.1:9"], "--scheduler = 'tcp://127.0.0.1:9' needs "
+                                           "--engine dask"),
 ])
 def test_trials_cli_bad_input_names_the_argument(tmp_path, capsys, argv, message):
     assert main(["trials", "--out", str(tmp_path), *argv]) == 2

@@ -24,6 +24,7 @@ from drake_slide.app.commands import (
     plan,
     regrasp,
     soft_catch,
+    sweep,
     trials,
 )
 
@@ -36,6 +37,9 @@ SUBCOMMANDS = (
      "loop modes (open, estimate, feedback, both) over true frictions on the station"),
     ("trials", trials,
      "repeatability: seeded three-iteration regrasp trials on the station, in parallel"),
+    ("sweep", sweep,
+     "Monte-Carlo robustness maps: seeded regrasp trials over a grid of scenario fields, "
+     "locally or on Dask"),
     ("plan", plan,
      "plan one dynamic pinch regrasp (the 15-variable program, Sec. 4.5)"),
     ("iterate", iterate,

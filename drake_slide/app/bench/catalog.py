@@ -6,7 +6,7 @@ this package is listed.
 
 from __future__ import annotations
 
-from drake_slide.app.bench import caf, feedback, mechanics, planner, spring, station
+from drake_slide.app.bench import caf, engine, feedback, mechanics, planner, spring, station
 from drake_slide.app.bench.harness import collect
 
 __all__ = ["MODULES", "registry"]
@@ -18,6 +18,7 @@ MODULES = (
     planner,  # 15-variable dynamic regrasp program
     spring,  # FCmap and parameter identification (ch. 5)
     station,  # station real-time factor, main job wall time
+    engine,  # trials on the local pool and on Dask: scaling, per-task overhead
 )
 
 
