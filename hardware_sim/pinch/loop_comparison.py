@@ -21,6 +21,7 @@ import math
 import sys
 import time
 import traceback
+from pathlib import Path
 
 import numpy as np
 
@@ -54,9 +55,12 @@ def _trace(record, step: float = 0.005) -> dict | None:
 
 
 def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int = 2,
-             fast_approach: bool = True, label: str = "") -> dict:
+             fast_approach: bool = True, label: str = "", save_dir: str | None = None) -> dict:
     """One loop run on a fresh station (see the module notes); never raises for a failed
-    experiment or a refused plan (``completed`` False and ``failure``)."""
+    experiment or a refused plan (``completed`` False and ``failure``). With ``save_dir``
+    the case is written there at once (``<friction>_<loop>_<label>.json``) with the first
+    execution's observation (``.npz``: hand trace, measured r_f^B, phase times), so a
+    long grid keeps what finished and the friction can be estimated offline."""
     from hardware_sim.pinch.regrasp import run_regrasp, summarise
     from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
 
@@ -103,11 +107,32 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
                iterations_to_tolerance=reached,
                first_trace=None if first is None else _trace(first),
                timing_s=summary["timing_s"], wall_time_s=time.perf_counter() - start)
+    if save_dir is not None:
+        _save(Path(save_dir), out, first)
     return out
 
 
+def _save(folder: Path, case: dict, first) -> None:
+    import json
+
+    from drake_slide.atomic import atomic_path
+
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = f"{case['friction']:.2f}_{case['loop']}_{case['start']}"
+    with atomic_path(folder / f"{stem}.json") as tmp:
+        tmp.write_text(json.dumps(case) + "\n", encoding="utf-8")
+    e = None if first is None else first.execution
+    if e is not None and e.trace is not None and e.success:
+        with atomic_path(folder / f"{stem}.npz", suffix=".npz") as tmp:
+            np.savez(tmp, t_hand=e.trace.t, q_hand=e.trace.q_hand,
+                     v_hand=e.trace.v_hand if e.trace.v_hand is not None else np.zeros(0),
+                     t_measured=e.t, r_f_B_measured=e.r_f_B_measured,
+                     phase_times=first.plan.phase_times, r_f_B_true=e.trace.r_f_B)
+
+
 def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 2,
-                  workers: int = 2, fast_approach: bool = True, progress=None) -> list[dict]:
+                  workers: int = 2, fast_approach: bool = True, progress=None,
+                  save_dir: str | None = None) -> list[dict]:
     """Every (friction, loop, start) case; ``starts`` is a list of (label, r_init).
     Cases run in ``workers`` processes (1: in this process)."""
     from hardware_sim.pinch.regrasp import LOOP_MODES
@@ -128,7 +153,7 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
         if progress is not None:
             progress(len(results), len(cases), result)
 
-    kwargs = dict(iterations=iterations, fast_approach=fast_approach)
+    kwargs = dict(iterations=iterations, fast_approach=fast_approach, save_dir=save_dir)
     if workers == 1:
         for mu, loop, label, r, s in cases:
             done(run_case(mu, loop, r, seed=s, label=label, **kwargs))
@@ -180,3 +205,23 @@ def comparison_table(results: list[dict]) -> str:
             line += f"  FAILED: {r.get('failure')}"
         lines.append(line)
     return "\n".join(lines)
+
+
+def estimate_saved_case(npz_path, *, prior_mu: float = 0.16) -> dict:
+    """The friction estimate (:func:`planning.pinch.friction_estimate.estimate_friction`,
+    prior ``prior_mu``) from a case's saved first-execution observation (``_save``)."""
+    import dataclasses
+
+    from drake_slide.params import PinchGraspParams
+    from planning.pinch.friction_estimate import SlideObservation, estimate_friction
+
+    with np.load(npz_path) as data:
+        v = data["v_hand"]
+        obs = SlideObservation(t_hand=data["t_hand"], q_hand=data["q_hand"],
+                               v_hand=v if v.size else np.gradient(data["q_hand"],
+                                                                   data["t_hand"], axis=0),
+                               t_measured=data["t_measured"],
+                               r_f_B_measured=data["r_f_B_measured"],
+                               phase_times=data["phase_times"])
+    params = dataclasses.replace(PinchGraspParams(), mu=float(prior_mu))
+    return estimate_friction(obs, params=params).summary()

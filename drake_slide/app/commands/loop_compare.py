@@ -5,7 +5,9 @@ For each true friction of ``--frictions`` (the planner's prior stays 0.16) and e
 +-3 mm, +-3 deg perturbations), runs ``--iterations`` regrasps in each loop mode of
 ``--loops`` (:mod:`hardware_sim.pinch.loop_comparison`; one station per case, in
 ``--workers`` processes). Prints one line per case and writes to ``--out``:
-``summary.json`` (every case), ``fig_first_regrasp_feedback.png`` (the first regrasp's
+``summary.json`` (every case), ``cases/`` (each case's JSON and its first execution's
+observation ``.npz``, written as it finishes), ``fig_first_regrasp_feedback.png`` (the
+first regrasp's
 r_f^B(t) open loop vs with feedback at ``--figure-friction``, cf. thesis Fig. 4.13).
 
 The full grid (5 frictions x 10 starts x 4 modes) is ~200 station runs; the defaults
@@ -74,11 +76,11 @@ def run(args) -> int:
               f"{'completed' if case.get('completed') else 'FAILED'}", file=sys.stderr,
               flush=True)
 
+    out_dir = Path(args.out)
     results = compare_loops(frictions, loops, _starts(args.starts, args.seed), seed=args.seed,
                             iterations=args.iterations, workers=args.workers,
-                            progress=progress)
+                            progress=progress, save_dir=str(out_dir / "cases"))
     wall = time.perf_counter() - start
-    out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = ["summary.json"]
     traces = {}
