@@ -5,7 +5,9 @@ For each true friction of ``--frictions`` (the planner's prior stays 0.16) and e
 +-3 mm, +-3 deg perturbations), runs ``--iterations`` regrasps in each loop mode of
 ``--loops`` (:mod:`hardware_sim.pinch.loop_comparison`; one station per case, in
 ``--workers`` processes). Prints one line per case and writes to ``--out``:
-``summary.json`` (every case), ``fig_first_regrasp_feedback.png`` (the first regrasp's
+``summary.json`` (every case), ``cases/`` (each case's JSON and its first execution's
+observation ``.npz``, written as it finishes), ``fig_first_regrasp_feedback.png`` (the
+first regrasp's
 r_f^B(t) open loop vs with feedback at ``--figure-friction``, cf. thesis Fig. 4.13).
 
 The full grid (5 frictions x 10 starts x 4 modes) is ~200 station runs; the defaults
@@ -107,7 +109,7 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
 
     results = compare_loops(frictions, loops, _starts(args.starts, args.seed), seed=args.seed,
                             iterations=args.iterations, workers=args.workers,
-                            progress=progress)
+                            progress=progress, save_dir=str(out.path("cases")))
     wall = time.perf_counter() - start
     files = ["summary.json"]
     traces = {}
