@@ -29,6 +29,8 @@ SUBCOMMANDS = (
      "pinch-grasp limit surfaces: numeric integral vs ellipsoid A(gamma), Fig. 4.7 example"),
     ("fcmap", "drake_slide.app.commands.fcmap",
      "spring-sliding regrasp (ch. 5): FCmap, most robust curve, robust path, simulation"),
+    ("spring-regrasp", "drake_slide.app.commands.spring_regrasp",
+     "main job, ch. 5: identify, plan and execute the spring regrasp on the Allegro station"),
     ("identify", "drake_slide.app.commands.identify",
      "identify mu, K1, K2, p01, p02 from a fingertip trajectory file (Sec. 5.7.2)"),
     ("soft-catch", "drake_slide.app.commands.soft_catch",

@@ -28,6 +28,7 @@ BENCHMARK_MODULES = (
     "drake_slide.app.bench.planner",  # 15-variable dynamic regrasp program
     "drake_slide.app.bench.spring",  # FCmap and parameter identification (ch. 5)
     "drake_slide.app.bench.station",  # station real-time factor, main job wall time
+    "drake_slide.app.bench.spring_station",  # Allegro spring station RTF, ch. 5 main job
 )
 
 
