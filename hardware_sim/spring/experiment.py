@@ -165,9 +165,18 @@ def _record(station, simulator, t0: float, t_end: float, wall: float) -> HandPat
     palm = plant.GetFrameByName("allegro_palm", station.models.hand)
     fingers = (station.scenario.hand.finger_1, station.scenario.hand.finger_2)
     tips = [plant.GetFrameByName(f"{f}_tip", station.models.hand) for f in fingers]
-    # Motion-capture estimate of B (position + rpy), interpolated to the state samples.
+    # Motion-capture estimate of B (CAF position + rpy) at the state samples; before the
+    # filter has a fresh estimate (stale or NaN), the first fresh one.
     est_t = est.sample_times()
-    est_pose = est.data()[ESTIMATE_LAYOUT["pose"]]
+    data = est.data()
+    est_pose = np.array(data[ESTIMATE_LAYOUT["pose"]])
+    fresh = (data[ESTIMATE_LAYOUT["stale"]] == 0) & np.all(np.isfinite(est_pose), axis=0)
+    if not np.any(fresh):
+        raise ValueError("the motion capture gave no fresh object estimate during the run")
+    first = int(np.argmax(fresh))
+    for k in range(est_t.size):
+        if not fresh[k]:
+            est_pose[:, k] = est_pose[:, first] if k < first else est_pose[:, k - 1]
     n = t.size
     fingertips = np.empty((n, 2, 2))
     hand = np.empty((n, 2))
@@ -178,10 +187,7 @@ def _record(station, simulator, t0: float, t_end: float, wall: float) -> HandPat
         plant.SetPositionsAndVelocities(context, x[:, k])
         j = min(max(int(np.searchsorted(est_t, t[k])), 0), est_t.size - 1)
         pose = est_pose[:, j]
-        if not np.all(np.isfinite(pose)) or not np.any(pose):
-            X_WB = station.X_WB
-        else:
-            X_WB = RigidTransform(RollPitchYaw(pose[3:6]), pose[:3])
+        X_WB = RigidTransform(RollPitchYaw(pose[3:6]), pose[:3])
         X_BW = X_WB.inverse()
         for i, frame in enumerate(tips):
             fingertips[k, i] = (X_BW @ frame.CalcPoseInWorld(context).translation())[:2]

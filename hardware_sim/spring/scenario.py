@@ -186,7 +186,7 @@ class WamConfig:
     position_limit_margin: float = 0.0
     # Rate of the integral correction of the joint reference [1/s] (libbarrett's PID
     # has an integral term; the shared controller is PD + feed-forward). 0: off.
-    reference_integral_rate: float = 10.0
+    reference_integral_rate: float = 3.0
     # The 500 Hz joint controller (libbarrett gains, computed-torque feed-forward).
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
 
@@ -253,11 +253,13 @@ class SpringScenario:
     # Duration of a plain ``run`` (holding the initial grasp) [s].
     simulation_duration: float = 0.3
     # Settling time after loading, before any motion [s] (the WAM reference integral
-    # converges in ~0.5 s).
-    settle_time: float = 1.0
-    # The MultibodyPlant. Point contact (spheres on boxes: every contact of this station
-    # is a sphere on a flat face); "lagged" at 1 ms with a 1e-6 m/s stiction tolerance
-    # (measured creep and slip: tests/test_spring_station.py).
+    # converges in ~1.5 s at its default rate; faster rates oscillate with the grasp).
+    settle_time: float = 1.5
+    # The MultibodyPlant. Point contact (every contact of this station is a sphere on a
+    # flat face: fast, and exact for the planar model's point fingers); "lagged" at 1 ms.
+    # The lagged approximation regularises friction itself (stiction_tolerance is for
+    # TAMSI): sticking fingertips creep 0.85-1.3 um/s at 1 ms, < 1 um/s at 0.5 ms
+    # (scenario FineStep; tests/test_spring_station.py).
     plant_config: MultibodyPlantConfig = dataclasses.field(
         default_factory=lambda: MultibodyPlantConfig(
             time_step=0.001,

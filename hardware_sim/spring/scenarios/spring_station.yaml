@@ -106,3 +106,10 @@ OneOfEverything:
     grid_size: 50
   visualization:
     publish_period: 0.05
+
+# Half the plant step: the lagged (SAP) contact's regularised friction creeps ~dt-
+# proportionally; 0.5 ms keeps the sticking fingertips below 1 um/s (0.5 and 0.8 um/s
+# measured, against 0.85 and 1.3 um/s at 1 ms), at twice the cost.
+FineStep:
+  plant_config:
+    time_step: 0.0005
