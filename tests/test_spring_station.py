@@ -292,3 +292,13 @@ def test_hand_path_beyond_the_wam_is_refused_before_simulating():
     with pytest.raises(ValueError, match=r"t = \d+\.\d+ s .*(WAM joint \d = .* breaks|no WAM "
                                          r"inverse-kinematics solution)"):
         station.joint_reference_for_hand_path(times, hands)
+
+
+def test_goal_outside_the_fcmap_is_refused_before_simulating():
+    from hardware_sim.spring.experiment import run_spring_experiment
+
+    # Both contacts low and far apart in height: the object cannot be balanced.
+    scenario = load_spring_scenario(scenario_text="{regrasp: {goal: [0.03, 0.19]}}")
+    with pytest.raises(ValueError, match=r"regrasp.goal = \[0.03, 0.19\] m is outside the "
+                                         r"FCmap's feasible region .*refused before simulating"):
+        run_spring_experiment(scenario)

@@ -276,6 +276,18 @@ def run_spring_experiment(scenario: SpringScenario, *, meshcat=None, progress=No
             return None
         return lambda f: progress(name, fraction_from + f * (fraction_to - fraction_from))
 
+    # 0. Refuse a goal (or start) outside the FCmap before simulating anything: checked
+    # with the programmed springs here, and again with the identified ones before the
+    # regrasp run (then a failed experiment, reported).
+    run = scenario.regrasp
+    programmed_config = SpringRegraspConfig(
+        fingers=programmed, extruded_object=obj, start=run.start, goal=run.goal,
+        table_friction=scenario.contact.table_friction)
+    for name, point in (("goal", run.goal), ("start", run.start)):
+        feasible, why, _ = grasp_feasibility(point, config=programmed_config)
+        if not feasible:
+            raise ValueError(f"regrasp.{name} = {np.asarray(point).tolist()} m is outside the "
+                             f"FCmap's feasible region ({why}); refused before simulating")
     # 1. Identification run.
     ident = scenario.identification
     ident_scenario = _with_heights(scenario, ident.initial_heights)
@@ -310,7 +322,6 @@ def run_spring_experiment(scenario: SpringScenario, *, meshcat=None, progress=No
             identified.stiffness_sums.tolist(),
         "solve_time_s": identified.solve_time}
     # 3. Plan with the identified parameters.
-    run = scenario.regrasp
     config = SpringRegraspConfig(fingers=identified.parameters, extruded_object=obj,
                                  start=run.start, goal=run.goal,
                                  sticking_time=run.sticking_time, sliding_time=run.sliding_time,
@@ -322,8 +333,11 @@ def run_spring_experiment(scenario: SpringScenario, *, meshcat=None, progress=No
     for name, point in (("goal", run.goal), ("start", run.start)):
         feasible, why, _ = grasp_feasibility(point, config=config)
         if not feasible:
-            raise ValueError(f"regrasp.{name} = {np.asarray(point).tolist()} is outside the "
-                             f"FCmap's feasible region ({why}); refused before simulating")
+            result.reason = (f"regrasp.{name} = {np.asarray(point).tolist()} m is outside the "
+                             f"FCmap of the identified parameters ({why})")
+            summary.update(success=False, reason=result.reason,
+                           wall_time_s=time.perf_counter() - started)
+            return result
     fcmap = compute_fcmap(config)
     curve = most_robust_curve(config, fcmap)
     plan = plan_spring_regrasp(config, fcmap=fcmap, curve=curve)

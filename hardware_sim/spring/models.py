@@ -20,12 +20,12 @@ station.py`` checks that the committed files equal it). Every number comes from
   this station), joint 12 turns about -x, 13 about z, 14 and 15 about y. Link inertias
   are solid cylinders (radius 9.8 mm, the fingers' half width) of the facts' masses
   along each link; the palm is the facts' 0.0408 x 0.113 x 0.095 m box of 0.4154 kg.
-  Contact geometry: only the fingertip spheres of radius 12 mm (compliant
-  hydroelastic); the links are visual only. Frames ``<finger>_tip`` sit at the sphere
+  Contact geometry: only the fingertip spheres of radius 12 mm (point contact,
+  penalty stiffness 5e4 N/m); the links are visual only. Frames ``<finger>_tip`` sit at the sphere
   centres; ``hand_mount`` is the palm's bottom face centre, z along the fingers, welded
   to the WAM flange (``tool_mount``) in place of the pinch gripper.
 * **Table** (``spring_table.sdf``): a fixed 0.6 x 0.6 x 0.05 m box whose top face is the
-  model frame's z = 0 (compliant hydroelastic; choice).
+  model frame's z = 0 (point contact; choice).
 * **Extruded object** (``extruded_object.sdf`` + ``.obj``): the waisted shape of
   ``drake_slide.extruded_object`` extruded ``OBJECT_DEPTH`` = 0.06 m along its
   out-of-plane axis z_B. The planar model's contact point p_fi is a point *on* the
@@ -36,7 +36,14 @@ station.py`` checks that the committed files equal it). Every number comes from
   0.26 m, so the offset is smooth); the base is that outline cut at y_B = 0. The cap is
   never touched. Mass: the thesis' weight 10.1 N (Sec. 5.7.3.1) / 9.81 m/s^2 = 1.0296
   kg; inertia of that mass as a uniform prism of the physical outline (density 1.12e3
-  kg/m^3, about acrylic's), computed by polygon moments. Rigid hydroelastic.
+  kg/m^3, about acrylic's), computed by polygon moments. The OBJ mesh is the visual.
+  Collision (all point contact, chosen for speed and because every contact is then a
+  sphere on a flat face): each side is a stack of 4 mm-tall thin boxes whose outer
+  faces are chords of the offset side (sagitta < 20 um, normals step by ~1 deg); the
+  base touches the table only through four 2 mm spheres at its ends, the thesis' two
+  external line contacts each approximated by its end points (Sec. 5.1). (Hydroelastic
+  compliant fingertips on the rigid mesh were measured first: ~10 ms per step, 5x
+  the point-contact cost.)
 """
 
 from __future__ import annotations
@@ -330,7 +337,7 @@ def _hand_sdf() -> str:
         "  Allegro hand v4 (right), from shared/spec/hardware-facts.md section 2: link\n"
         "  lengths, joint limits, 0.7 N m effort, 0.015 damping, masses. Joint axes and\n"
         "  the thumb base orientation are choices (see the generator's docstring). Only\n"
-        "  the 12 mm fingertip spheres collide (compliant hydroelastic).\n",
+        "  the 12 mm fingertip spheres collide (point contact).\n",
     )]
     dark, light = (0.15, 0.15, 0.17, 1.0), (0.35, 0.35, 0.4, 1.0)
     out.append("    <link name=\"allegro_palm\">\n")
