@@ -76,6 +76,8 @@ class HandPathRecord:
     t: np.ndarray
     # Fingertip-sphere centres in B from encoders + FK and mocap B (N, 2, 2) [m].
     fingertips: np.ndarray
+    # The same with the true object pose (simulation only; for the physics checks).
+    fingertips_true: np.ndarray
     # The thesis' hand position p_h in B from encoders + FK (N, 2) [m].
     hand: np.ndarray
     # True object position (N, 3) [m] and tilt from upright (N,) [rad] (simulation only).
@@ -170,7 +172,8 @@ def _record(station, simulator, t0: float, t_end: float, wall: float) -> HandPat
     est_t = est.sample_times()
     data = est.data()
     est_pose = np.array(data[ESTIMATE_LAYOUT["pose"]])
-    fresh = (data[ESTIMATE_LAYOUT["stale"]] == 0) & np.all(np.isfinite(est_pose), axis=0)
+    fresh = ((data[ESTIMATE_LAYOUT["stale"]] == 0) & np.all(np.isfinite(est_pose), axis=0)
+             & (data[ESTIMATE_LAYOUT["samples"]] >= station.scenario.filter.n))
     if not np.any(fresh):
         raise ValueError("the motion capture gave no fresh object estimate during the run")
     first = int(np.argmax(fresh))
@@ -179,6 +182,7 @@ def _record(station, simulator, t0: float, t_end: float, wall: float) -> HandPat
             est_pose[:, k] = est_pose[:, first] if k < first else est_pose[:, k - 1]
     n = t.size
     fingertips = np.empty((n, 2, 2))
+    fingertips_true = np.empty((n, 2, 2))
     hand = np.empty((n, 2))
     obj_pos = np.empty((n, 3))
     tilt = np.empty(n)
@@ -189,16 +193,20 @@ def _record(station, simulator, t0: float, t_end: float, wall: float) -> HandPat
         pose = est_pose[:, j]
         X_WB = RigidTransform(RollPitchYaw(pose[3:6]), pose[:3])
         X_BW = X_WB.inverse()
+        X_true = obj_body.EvalPoseInWorld(context)
+        X_BW_true = X_true.inverse()
         for i, frame in enumerate(tips):
-            fingertips[k, i] = (X_BW @ frame.CalcPoseInWorld(context).translation())[:2]
+            p_W = frame.CalcPoseInWorld(context).translation()
+            fingertips[k, i] = (X_BW @ p_W)[:2]
+            fingertips_true[k, i] = (X_BW_true @ p_W)[:2]
         X_WH = palm.CalcPoseInWorld(context) @ X_PalmH
         hand[k] = (X_BW @ X_WH.translation())[:2]
-        X_true = obj_body.EvalPoseInWorld(context)
         obj_pos[k] = X_true.translation()
         R_rel = station.X_WB.rotation().inverse() @ X_true.rotation()
         tilt[k] = abs(R_rel.ToAngleAxis().angle())
     simulated = simulator.get_context().get_time()
-    return HandPathRecord(t=t, fingertips=fingertips, hand=hand, object_position=obj_pos,
+    return HandPathRecord(t=t, fingertips=fingertips, fingertips_true=fingertips_true,
+                          hand=hand, object_position=obj_pos,
                           object_tilt=tilt, t_path=t0, t_end=t_end,
                           real_time_factor=simulated / wall, simulation_wall_time=wall,
                           initial_hand=station.initial_hand)
@@ -206,8 +214,9 @@ def _record(station, simulator, t0: float, t_end: float, wall: float) -> HandPat
 
 def check_physics(record: HandPathRecord, obj: ExtrudedObject, *, sliding_down=(True, True)
                   ) -> tuple[bool, str]:
-    """(ok, reason): contact kept, object upright and still, contacts never sliding back."""
-    tips = record.fingertips
+    """(ok, reason): contact kept, object upright and still, contacts never sliding back
+    (checked on the true fingertip positions in B: the physics, not the sensors)."""
+    tips = record.fingertips_true
     for i in (1, 2):
         y = np.clip(tips[:, i - 1, 1], 0.0, obj.side_height)
         gap = np.abs(tips[:, i - 1, 0] - obj.side_x(i, y)) * np.cos(
@@ -357,7 +366,10 @@ def run_spring_experiment(scenario: SpringScenario, *, meshcat=None, progress=No
                            from_initial=False, progress=stage("regrasp run", 0.45, 0.95))
     result.regrasp_record = record
     window = record.path_slice()
-    final = record.fingertips[-1]
+    # Final contacts: the mean over the last settle samples (averages the mocap noise).
+    settled = record.t >= record.t_end + 0.5 * SETTLE_AFTER
+    final = record.fingertips[settled].mean(axis=0)
+    final_true = record.fingertips_true[settled].mean(axis=0)
     goal_points = np.array([obj.contact_point(i, run.goal[i - 1]) for i in (1, 2)])
     start_tips = record.fingertips[window][0]
     errors = np.linalg.norm(final - goal_points, axis=1)
@@ -378,6 +390,7 @@ def run_spring_experiment(scenario: SpringScenario, *, meshcat=None, progress=No
     summary.update({
         "travel_mm": (1e3 * travel).tolist(),
         "final_error_mm": (1e3 * errors).tolist(),
+        "final_error_true_mm": (1e3 * np.linalg.norm(final_true - goal_points, axis=1)).tolist(),
         "final_error_percent_of_travel": (100 * errors / np.maximum(travel, 1e-9)).tolist(),
         "model_final_error_mm": (1e3 * model_errors).tolist(),
         "model_vs_physics_final_mm": (1e3 * np.linalg.norm(model_final - final, axis=1)).tolist(),
