@@ -47,7 +47,10 @@ def _rtf_pair(horizon: float):
     plant.get_actuation_input_port(models.wam).FixValue(plant_context, torque_wam)
     bare_saved = bare_context.Clone()
 
+    keep = (station, bare, plant)  # the simulators do not own their diagrams
+
     def run_station():
+        assert keep
         context.SetTimeStateAndParametersFrom(saved)
         simulator.Initialize()
         simulator.AdvanceTo(horizon)
