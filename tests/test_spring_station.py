@@ -156,8 +156,15 @@ def test_push_test_realises_the_programmed_stiffness(finger_index):
     tip_body = plant.GetBodyByName(f"link_{spring_models.FINGER_FIRST_JOINT[finger] + 3}")
     push = ExternallyAppliedSpatialForce()
     push.body_index = tip_body.index()
-    push.p_BoBq_B = np.array([0.0, 0.0, spring_models.FINGER_LINK_LENGTHS[3]])
+    # Pushed where the object would touch: the sphere's surface towards the object (the
+    # point the controller applies its spring at, HandConfig.contact_point_offset).
     R_WH = R_WPALM @ R_PALM_H
+    probe = plant.CreateDefaultContext()
+    plant.SetPositions(probe, hand, q)
+    R_LW = tip_body.EvalPoseInWorld(probe).rotation().inverse()
+    towards = np.array([1.0 if finger_index == 0 else -1.0, 0.0, 0.0])
+    push.p_BoBq_B = np.array([0.0, 0.0, spring_models.FINGER_LINK_LENGTHS[3]]) + \
+        R_LW @ (R_WH @ (config.contact_point_offset * towards))
     push.F_Bq_W = SpatialForce(np.zeros(3), R_WH @ np.append(force_H, 0.0))
     source = builder.AddSystem(ConstantValueSource(AbstractValue.Make([push])))
     builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())

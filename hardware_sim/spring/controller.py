@@ -76,6 +76,14 @@ class HandKinematics:
         first = FINGER_FIRST_JOINT[finger]
         return self.R_HPalm @ full[:, first:first + 4]
 
+    def angular_jacobian_H(self, finger: str) -> np.ndarray:
+        """3 x 4 angular-velocity Jacobian of the fingertip link in H."""
+        full = self.plant.CalcJacobianSpatialVelocity(
+            self.context, JacobianWrtVariable.kV, self.tips[finger], np.zeros(3), self.palm,
+            self.palm)
+        first = FINGER_FIRST_JOINT[finger]
+        return self.R_HPalm @ full[:3, first:first + 4]
+
     def gravity_torques(self) -> np.ndarray:
         """Torques (16) that cancel the fingers' weight: -tau_g(q)."""
         return -self.plant.CalcGravityGeneralizedForces(self.context)
@@ -119,6 +127,10 @@ class HandSpringController(LeafSystem):
             k3[2, 2] = k_out
             self._stiffness.append(k3)
             self._rest.append(np.array([p0[0], p0[1], 0.0]))
+        # Finger 1 touches the object's left side (contact towards +x_H), finger 2 the
+        # right side (-x_H).
+        offset = config.contact_point_offset
+        self._levers = (np.array([offset, 0.0, 0.0]), np.array([-offset, 0.0, 0.0]))
         self._q_nominal = np.array(q_initial, float)
         parked = {"middle": config.parked_middle, "thumb": config.parked_thumb}
         self._parked = [(FINGER_FIRST_JOINT[name], np.asarray(posture, float))
@@ -140,13 +152,18 @@ class HandSpringController(LeafSystem):
         kin.set(q)
         tau = kin.gravity_torques() if self._config.gravity_compensation else np.zeros(16)
         tips = []
-        for finger, k3, p0 in zip(self._fingers, self._stiffness, self._rest):
+        for finger, k3, p0, lever in zip(self._fingers, self._stiffness, self._rest,
+                                         self._levers):
             first = FINGER_FIRST_JOINT[finger]
             joints = slice(first, first + 4)
             p = kin.tip_H(finger)
             jac = kin.jacobian_H(finger)
             tips.append(p)
-            tau[joints] += jac.T @ (k3 @ (p0 - p))
+            force = k3 @ (p0 - p)
+            # Apply the spring force at the expected contact point p + lever (the sphere's
+            # surface towards the object): J_q = J_c - [lever]x J_w.
+            jac_q = jac - _skew(lever) @ kin.angular_jacobian_H(finger) if lever.any() else jac
+            tau[joints] += jac_q.T @ force
             null = np.eye(4) - jac.T @ np.linalg.solve(jac @ jac.T, jac)
             posture = self._config.null_space_kp * (self._q_nominal[joints] - q[joints]) \
                 - self._config.null_space_kd * v[joints]
@@ -166,6 +183,10 @@ class HandSpringController(LeafSystem):
 
     def _tips(self, context, output) -> None:
         output.SetFromVector(context.get_discrete_state_vector().value()[16:])
+
+
+def _skew(v) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 class JointFriction(LeafSystem):

@@ -107,6 +107,11 @@ class HandConfig:
     stiffness_2: np.ndarray = _matrix([[150.23, 0.0], [0.0, 105.94]])
     rest_point_1: np.ndarray = _array(-0.0255, 0.0397)
     rest_point_2: np.ndarray = _array(0.0006, 0.0412)
+    # Where the spring force is applied: this far from the sphere centre towards the
+    # object (finger 1: +x_H, finger 2: -x_H) [m]; the fingertip radius by default, so
+    # the force acts at the expected contact point (see hardware_sim/spring/controller.py);
+    # 0 applies it at the centre.
+    contact_point_offset: float = 0.012
     # Stiffness along z_H (out of the plane) about z_H = 0 [N/m] (choice).
     out_of_plane_stiffness: float = 200.0
     # The thesis' H frame in the palm frame: origin [m] (x: towards the palm side, i.e.
@@ -153,6 +158,7 @@ class HandConfig:
             setattr(self, f"stiffness_{i}", k)
             p = as_float_array(f"{path}.rest_point_{i}", getattr(self, f"rest_point_{i}"), (2,))
             setattr(self, f"rest_point_{i}", p)
+        check_in_range(f"{path}.contact_point_offset", self.contact_point_offset, 0.0, 0.03)
         check_in_range(f"{path}.out_of_plane_stiffness", self.out_of_plane_stiffness,
                        0.0, 1e4, low_open=True)
         self.frame_in_palm = as_float_array(f"{path}.frame_in_palm", self.frame_in_palm, (3,))
