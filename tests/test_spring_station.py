@@ -309,3 +309,20 @@ def test_goal_outside_the_fcmap_is_refused_before_simulating():
     with pytest.raises(ValueError, match=r"regrasp.goal = \[0.03, 0.19\] m is outside the "
                                          r"FCmap's feasible region .*refused before simulating"):
         run_spring_experiment(scenario)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--scenario", "NoSuchScenario"], "scenario_name = 'NoSuchScenario' is not in"),
+    (["--scenario-text", "{contact: {finger_friction: -1}}"], "contact.finger_friction = -1"),
+    (["--scenario-text", "{regrasp: {goal: [0.03, 0.19]}}"], "refused before simulating"),
+])
+def test_cli_refuses_bad_input_with_one_line_and_writes_nothing(tmp_path, capsys, argv,
+                                                                message):
+    from drake_slide.app.cli import main
+
+    out = tmp_path / "out"
+    code = main(["spring-regrasp", "--out", str(out), *argv])
+    err = capsys.readouterr().err
+    assert code == 2, f"exit code {code} for bad input {argv}"
+    assert message in err, f"stderr names the problem: {err!r}"
+    assert not out.exists() or not any(out.iterdir()), "nothing half-written"
