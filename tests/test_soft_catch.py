@@ -11,14 +11,18 @@ import numpy as np
 import pytest
 
 from drake_slide.app import cli
+from drake_slide.app.figures.soft_catch import catch_figure
 from hardware_sim.soft_catch.kinematics import EndPointTarget
 from hardware_sim.soft_catch.scenario import (
     dump_soft_catch_scenario,
     load_soft_catch_scenario,
     soft_catch_scenario_names,
 )
-from hardware_sim.soft_catch.station import build_soft_catch_station, catch_figure, run_soft_catch
+from hardware_sim.soft_catch.station import build_soft_catch_station, run_soft_catch
 from hardware_sim.soft_catch.systems import Phase
+
+# Every test here simulates the MultibodyPlant station (see conftest.py).
+pytestmark = pytest.mark.slow
 
 # "Soft": the relative speed of ball and palm at the first contact is below this fraction
 # of the ball's speed (measured 1.7 % for the default seed, 2-10 % over seeds 0-7; a ball

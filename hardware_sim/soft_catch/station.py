@@ -23,7 +23,8 @@
 (:class:`SoftCatchResult`): success (ball resting on the board near its centre), the
 relative speed ball vs palm at the first contact against the ball's speed, the largest
 bounce, the position and velocity matching error at the contact, the planner's
-decisions and the wall time. :func:`catch_figure` draws the Fig. 3.6 analogue.
+decisions and the wall time. The Fig. 3.6 analogue is drawn by
+:func:`drake_slide.app.figures.soft_catch.catch_figure`.
 """
 
 from __future__ import annotations
@@ -35,8 +36,6 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import (
-    CollisionFilterDeclaration,
-    GeometrySet,
     Meshcat,
     MeshcatVisualizer,
     SceneGraph,
@@ -52,10 +51,16 @@ from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from drake_slide.checks import check_positive
 from hardware_sim.common.controller import WamController, add_wam_controller, make_control_plant
+from hardware_sim.common.meshcat import add_meshcat, frame_camera, write_replay
 from hardware_sim.common.models import WAM_URL, make_parser
 from hardware_sim.common.runtime import tune_allocator
-from hardware_sim.common.vision import CafEstimator, MotionCaptureSensor, TrackedBody
-from hardware_sim.pinch.station import add_meshcat, add_motion_capture, write_replay
+from hardware_sim.common.simulator import create_simulator, exclude_collisions_within
+from hardware_sim.common.vision import (
+    CafEstimator,
+    MotionCaptureSensor,
+    TrackedBody,
+    add_motion_capture,
+)
 from hardware_sim.soft_catch.kinematics import (
     EndPointKinematics,
     JointLimits,
@@ -76,9 +81,16 @@ __all__ = [
     "SoftCatchResult",
     "SoftCatchStation",
     "build_soft_catch_station",
-    "catch_figure",
+    "frame_catch_camera",
     "run_soft_catch",
+    "simulate_soft_catch",
 ]
+
+# The replay camera keeps in view the ball and the palm centre from this long before the
+# first contact to the end [s] (the whole run without a contact), and this radius round
+# them [m]: half the palm board's width (0.3048 m).
+REPLAY_LEAD_TIME = 0.1
+REPLAY_PAD = 0.15
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,21 +137,7 @@ class SoftCatchStation:
 
     def create_simulator(self) -> Simulator:
         """A simulator on a fresh default context (the waiting pose, the ball in hand)."""
-        simulator = Simulator(self.diagram)
-        simulator.set_target_realtime_rate(0.0)
-        self.controller.prime(simulator.get_mutable_context())
-        simulator.Initialize()
-        return simulator
-
-
-def _filter_robot_collisions(plant, scene_graph, instances) -> None:
-    """Exclude collisions among the arm and palm bodies (only the ball collides)."""
-    geometries = GeometrySet()
-    for instance in instances:
-        for index in plant.GetBodyIndices(instance):
-            geometries.Add(plant.GetCollisionGeometriesForBody(plant.get_body(index)))
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(geometries))
+        return create_simulator(self.diagram, self.controller)
 
 
 def _waiting_configuration(plant: MultibodyPlant, models: SoftCatchModels,
@@ -208,7 +206,7 @@ def build_soft_catch_station(*, scenario: SoftCatchScenario, meshcat: Meshcat | 
     plant.WeldFrames(plant.GetFrameByName("tool_mount", wam),
                      plant.GetFrameByName("palm_mount", palm), RigidTransform())
     plant.Finalize()
-    _filter_robot_collisions(plant, scene_graph, (wam, palm))
+    exclude_collisions_within(plant, scene_graph, (wam, palm))
 
     # 2. Waiting configuration.
     R_level = level_rotation(0.0)
@@ -551,70 +549,49 @@ def run_soft_catch(*, scenario: SoftCatchScenario, meshcat: Meshcat | None = Non
     """Build, simulate ``scenario.simulation_duration`` and measure one soft catch.
 
     With ``replay_html`` (or ``scenario.visualization.replay_html``) the Meshcat
-    recording is written there as a self-contained HTML file (atomically).
-    ``realtime_rate`` > 0 paces the simulation (for watching it live); 0 runs it as fast
-    as it can.
+    recording is written there as a self-contained HTML file (atomically), its camera on
+    the catch (:func:`frame_catch_camera`). ``realtime_rate`` > 0 paces the simulation
+    (for watching it live); 0 runs it as fast as it can.
     """
     check_positive("realtime_rate", realtime_rate, allow_zero=True)
     replay = replay_html or scenario.visualization.replay_html or None
     if replay and meshcat is None:
         meshcat = Meshcat()
     station = build_soft_catch_station(scenario=scenario, meshcat=meshcat)
+    return simulate_soft_catch(station, replay_html=replay, realtime_rate=realtime_rate)
+
+
+def simulate_soft_catch(station: SoftCatchStation, *, replay_html: str | Path | None = None,
+                        realtime_rate: float = 0.0) -> SoftCatchResult:
+    """Simulate a built station for ``station.scenario.simulation_duration`` from its
+    initial state and measure the catch; with a visualizer, record the run, point the
+    camera at the catch (:func:`frame_catch_camera`) and write ``replay_html`` if given."""
+    check_positive("realtime_rate", realtime_rate, allow_zero=True)
     if station.visualizer is not None:
         station.visualizer.StartRecording()
     simulator = station.create_simulator()
     simulator.set_target_realtime_rate(realtime_rate)
     started = time.perf_counter()
-    simulator.AdvanceTo(scenario.simulation_duration)
+    simulator.AdvanceTo(station.scenario.simulation_duration)
     wall = time.perf_counter() - started
+    result = _measure(station, simulator, wall)
     if station.visualizer is not None:
         station.visualizer.StopRecording()
         station.visualizer.PublishRecording()
-        if replay:
-            write_replay(station.meshcat, replay)
-    return _measure(station, simulator, wall)
+        frame_catch_camera(station.meshcat, result)
+        if replay_html:
+            write_replay(station.meshcat, replay_html)
+    return result
 
 
-# --- figure ---------------------------------------------------------------------------
-
-def catch_figure(result: SoftCatchResult):
-    """Fig. 3.6 analogue: ball and end-point x, y, z vs time with the contact marked, and
-    the palm tilt of the palming PD (a ``matplotlib.figure.Figure`` on the Agg canvas)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
+def frame_catch_camera(meshcat: Meshcat, result: SoftCatchResult
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Point the Meshcat camera at the catch: the ball and the palm centre (simulation
+    truth in ``result.series``) from ``REPLAY_LEAD_TIME`` before the first contact to the
+    end of the run, or over the whole run without a contact. Returns (camera, target)
+    [m]; call it before ``write_replay``."""
     s = result.series
-    fig = Figure(figsize=(8.0, 9.0), dpi=110)
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(4, 1, sharex=True)
-    estimate = s["estimate"][1:4]
-    marks = ((result.detect_time, ":", "free flight detected"),
-             (result.commit_time, "--", "catch committed"),
-             (result.contact_time, "-", "first contact"))
-    for i, (ax, name) in enumerate(zip(axes[:3], "xyz")):
-        ax.plot(s["t"], s["ball_p"][:, i], color="tab:red", lw=1.5, label="ball (truth)")
-        ax.plot(s["estimate_t"], estimate[i], color="tab:orange", lw=0.8, ls=":",
-                label="ball (CAF estimate)")
-        ax.plot(s["t"], s["end_p"][:, i], color="tab:blue", lw=1.5, label="end-point (actual)")
-        ax.plot(s["reference_t"], s["reference_end_p"][:, i], color="tab:cyan", lw=0.8,
-                ls="--", label="end-point (reference)")
-        for t_mark, style, label in marks:
-            if math.isfinite(t_mark):
-                ax.axvline(t_mark, color="k", ls=style, lw=0.8, label=label if i == 0 else None)
-        ax.set_ylabel(f"{name} [m]")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="best", fontsize=7, ncol=2)
-    tilt = s["status"][PLANNER_STATUS["tilt"]]
-    axes[3].plot(s["status_t"], np.degrees(tilt[0]), label="tilt about x (command)")
-    axes[3].plot(s["status_t"], np.degrees(tilt[1]), label="tilt about y (command)")
-    axes[3].plot(s["t"], s["tilt"][:, 2], color="k", lw=0.8, label="palm tilt from level")
-    axes[3].set_ylabel("palm tilt [deg]")
-    axes[3].set_xlabel("time [s]")
-    axes[3].legend(loc="best", fontsize=7)
-    axes[3].grid(True, alpha=0.3)
-    verdict = "caught" if result.success else "failed"
-    fig.suptitle(f"Soft catch ({verdict}): ball {result.ball_speed_at_contact:.2f} m/s, "
-                 f"relative to the palm {result.relative_speed_at_contact:.3f} m/s at the "
-                 "first contact", fontsize=10)
-    fig.tight_layout()
-    return fig
+    keep = s["t"] >= result.contact_time - REPLAY_LEAD_TIME \
+        if math.isfinite(result.contact_time) else np.ones(len(s["t"]), bool)
+    points = np.vstack([s["ball_p"][keep], s["surface_p"][keep]])
+    return frame_camera(meshcat, points, pad=REPLAY_PAD)

@@ -32,12 +32,12 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_slide.checks import as_float_array, check_in_range, check_positive, check_spd
 from drake_slide.extruded_object import ExtrudedObject
-from hardware_sim.pinch.scenario import (
+from hardware_sim.common.scenario import (
     ControllerConfig,
     FilterConfig,
     VisionConfig,
     VisualizationConfig,
-    _array,
+    array_field,
     load_named_scenario,
     named_scenarios_in,
 )
@@ -105,8 +105,8 @@ class HandConfig:
     # points p_01^H, p_02^H [m]: Table 5.1's identified ("optimal") column.
     stiffness_1: np.ndarray = _matrix([[152.06, 0.0], [0.0, 101.1]])
     stiffness_2: np.ndarray = _matrix([[150.23, 0.0], [0.0, 105.94]])
-    rest_point_1: np.ndarray = _array(-0.0255, 0.0397)
-    rest_point_2: np.ndarray = _array(0.0006, 0.0412)
+    rest_point_1: np.ndarray = array_field(-0.0255, 0.0397)
+    rest_point_2: np.ndarray = array_field(0.0006, 0.0412)
     # Where the spring force is applied: this far from the sphere centre towards the
     # object (finger 1: +x_H, finger 2: -x_H) [m]; the fingertip radius by default, so
     # the force acts at the expected contact point (see hardware_sim/spring/controller.py);
@@ -117,7 +117,7 @@ class HandConfig:
     # The thesis' H frame in the palm frame: origin [m] (x: towards the palm side, i.e.
     # down; y: across the fingers; z: along them). Chosen so that both fingers work
     # mid-range over the default regrasp (see hardware_sim/spring/station.py).
-    frame_in_palm: np.ndarray = _array(0.115, 0.0145, 0.085)
+    frame_in_palm: np.ndarray = array_field(0.115, 0.0145, 0.085)
     # Joint PD of the fingers' null space (4 joints, 3-D spring) towards their
     # initial posture [N m/rad], [N m s/rad].
     null_space_kp: float = 0.05
@@ -127,8 +127,8 @@ class HandConfig:
     parked_kd: float = 0.01
     # Parked posture of the middle finger (joints 4-7) and the thumb (12-15) [rad]:
     # the middle finger curled under the palm, the thumb folded against it.
-    parked_middle: np.ndarray = _array(0.0, 1.5, 1.5, 1.2)
-    parked_thumb: np.ndarray = _array(0.3, 0.0, 0.0, 0.0)
+    parked_middle: np.ndarray = array_field(0.0, 1.5, 1.5, 1.2)
+    parked_thumb: np.ndarray = array_field(0.3, 0.0, 0.0, 0.0)
     # Add the fingers' gravity torques (of the controller's own model at the constant
     # commanded hand orientation) [-]. Default on: the Allegro's own controllers
     # compensate gravity, and without it the finger weights (~1.4 N per finger) act as
@@ -184,7 +184,7 @@ class WamConfig:
     # Height of the WAM shoulder (DH frame 0) above the table top [m].
     shoulder_height: float = 0.35
     # Posture the inverse kinematics stays near (joints 1-7) [rad].
-    nominal_posture: np.ndarray = _array(0.3, 1.6, -0.6, 1.25, 0.3, -1.15, -1.05)
+    nominal_posture: np.ndarray = array_field(0.3, 1.6, -0.6, 1.25, 0.3, -1.15, -1.05)
     # Spacing of the inverse-kinematics knots along a hand path [s] (a cubic spline
     # through them is the joint reference).
     knot_period: float = 0.1
@@ -212,7 +212,7 @@ class IdentificationRunConfig:
     """The identification experiment of Sec. 5.7.2."""
 
     # Initial contact heights y_f1^B, y_f2^B of the manually placed grasp [m].
-    initial_heights: np.ndarray = _array(0.19, 0.19)
+    initial_heights: np.ndarray = array_field(0.19, 0.19)
     # Hand travel in -y_B [m] and its duration [s] (minimum-jerk profile).
     travel: float = 0.15
     duration: float = 10.0
@@ -232,8 +232,8 @@ class RegraspRunConfig:
     """The robust regrasp S -> G of Sec. 5.7.3 (planned with the identified parameters)."""
 
     # Start S and goal G contact heights [y_f1^B, y_f2^B] [m].
-    start: np.ndarray = _array(0.1684, 0.169)
-    goal: np.ndarray = _array(0.055, 0.035)
+    start: np.ndarray = array_field(0.1684, 0.169)
+    goal: np.ndarray = array_field(0.055, 0.035)
     # T1 (sticking) and T2 (sliding) [s], kappa of (5.42) [s].
     sticking_time: float = 5.0
     sliding_time: float = 15.0
@@ -275,7 +275,7 @@ class SpringScenario:
         )
     )
     # Object frame B origin on the table top, world (x, y) [m].
-    object_position: np.ndarray = _array(0.85, 0.0)
+    object_position: np.ndarray = array_field(0.85, 0.0)
     # Depth of the fingertip contacts along z_B from B's origin (0: mid-extrusion;
     # negative: towards the robot) [m].
     contact_depth: float = -0.012
@@ -283,7 +283,7 @@ class SpringScenario:
     extruded_object: ExtrudedObject = dataclasses.field(default_factory=ExtrudedObject)
     # Initial grasp: contact heights [y_f1^B, y_f2^B] [m]; the hand starts where both
     # forces are inside their cones (planning.spring.fcmap.initial_hand_position).
-    initial_heights: np.ndarray = _array(0.1684, 0.169)
+    initial_heights: np.ndarray = array_field(0.1684, 0.169)
     contact: SpringContactConfig = dataclasses.field(default_factory=SpringContactConfig)
     hand: HandConfig = dataclasses.field(default_factory=HandConfig)
     wam: WamConfig = dataclasses.field(default_factory=WamConfig)

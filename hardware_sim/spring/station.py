@@ -79,10 +79,16 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_slide.params import SpringGraspParams
 from hardware_sim.common.controller import WamController, add_wam_controller, make_control_plant
+from hardware_sim.common.meshcat import add_meshcat
 from hardware_sim.common.models import WAM_URL, make_parser
 from hardware_sim.common.runtime import tune_allocator
-from hardware_sim.common.vision import CafEstimator, MotionCaptureSensor, TrackedBody, pose6
-from hardware_sim.pinch.station import add_meshcat, add_motion_capture
+from hardware_sim.common.vision import (
+    CafEstimator,
+    MotionCaptureSensor,
+    TrackedBody,
+    add_motion_capture,
+    pose6,
+)
 from hardware_sim.spring.controller import (
     HandKinematics,
     HandSpringController,

@@ -20,7 +20,8 @@ import numpy as np
 from drake_slide.checks import as_float_array, check_positive
 from drake_slide.params import PinchGraspParams
 from drake_slide.pinch_sim import HandMotion, simulate_pinch
-from planning.pinch.executor import ExecutionResult, RegraspExecutor
+from drake_slide.units import m_deg, mm_deg, wrap_angle
+from planning.pinch.executor import ExecutionResult, ExecutionTrace, RegraspExecutor
 from planning.pinch.plan import DynamicRegraspPlan
 
 __all__ = [
@@ -56,6 +57,10 @@ class IterationRecord:
     r_end_measured: np.ndarray | None
     r_end_true: np.ndarray | None
     plan: DynamicRegraspPlan | None = None
+    # Friction estimated from this execution (``iterate_regrasp(estimator=...)``), and
+    # the friction the plan was made with [-].
+    friction_estimate: object | None = None
+    planned_mu: float | None = None
 
     def error_before(self, r_goal) -> np.ndarray:
         ref = self.r_start_true if self.r_start_true is not None else self.r_start_measured
@@ -94,28 +99,44 @@ class IterationReport:
                 "plan_reason": rec.plan_reason,
                 "planning_time_s": rec.planning_time,
                 "phase_times_s": [float(v) for v in rec.phase_times],
-                "error_before_mm_mm_deg": _mm_deg(before),
-                "error_after_mm_mm_deg": None if after is None else _mm_deg(after),
+                "error_before_mm_mm_deg": mm_deg(before),
+                "error_after_mm_mm_deg": None if after is None else mm_deg(after),
                 "execution_success": None if rec.execution is None else rec.execution.success,
                 "execution_reason": None if rec.execution is None else rec.execution.reason,
                 "sim_time_s": None if rec.execution is None else rec.execution.sim_time,
                 "wall_time_s": None if rec.execution is None else rec.execution.wall_time,
             })
+            # Only the loops that estimate or feed back report these (the open loop's rows
+            # stay as they were).
+            if rec.planned_mu is not None:
+                rows[-1]["planned_mu"] = rec.planned_mu
+            if rec.friction_estimate is not None:
+                rows[-1]["friction_estimate"] = rec.friction_estimate.summary()
+            if rec.execution is not None and rec.execution.feedback is not None:
+                rows[-1]["feedback"] = rec.execution.feedback.summary()
         final = self.final_error
         return {
-            "r_goal_m_m_deg": _m_deg(self.r_goal),
+            "r_goal_m_m_deg": m_deg(self.r_goal),
             "stopped_because": self.stopped_because,
-            "final_error_mm_mm_deg": None if final is None else _mm_deg(final),
+            "final_error_mm_mm_deg": None if final is None else mm_deg(final),
             "iterations": rows,
         }
 
 
-def _mm_deg(e) -> list:
-    return [float(e[0] * 1e3), float(e[1] * 1e3), float(math.degrees(e[2]))]
-
-
-def _m_deg(r) -> list:
-    return [float(r[0]), float(r[1]), float(math.degrees(r[2]))]
+def _combined_params(params: PinchGraspParams, estimates: list) -> PinchGraspParams:
+    """``params`` with mu the inverse-variance mean of the identifiable estimates (and the
+    newest identifiable torsion correction); ``params`` when there is none."""
+    usable = [e for e in estimates if e is not None and e.identifiable
+              and math.isfinite(e.sigma_mu) and e.sigma_mu > 0]
+    if not usable:
+        return params
+    weights = np.array([1.0 / e.sigma_mu ** 2 for e in usable])
+    mu = float(np.sum(weights * np.array([e.mu for e in usable])) / np.sum(weights))
+    changes = {"mu": mu}
+    torsion = [e for e in usable if e.torsion_identifiable and e.torsion_scale is not None]
+    if torsion:
+        changes["moment_constant"] = float(params.moment_constant * torsion[-1].torsion_scale)
+    return dataclasses.replace(params, **changes)
 
 
 def iterate_regrasp(
@@ -127,6 +148,7 @@ def iterate_regrasp(
     planner_kwargs: dict | None = None,
     stop_tolerance: tuple = (2e-4, math.radians(0.05)),
     progress=None,
+    estimator=None,
 ) -> IterationReport:
     """Measure, replan to ``r_goal`` and execute, ``iterations`` times (Sec. 4.7.2).
 
@@ -134,6 +156,13 @@ def iterate_regrasp(
     :func:`planning.pinch.regrasp_program.plan_dynamic_regrasp`. The loop stops early when
     the measured grasp is within ``stop_tolerance`` of the goal (nothing left to plan),
     when planning fails (the record says why) or when an execution fails.
+
+    With ``estimator(result, plan, params) -> FrictionEstimate``
+    (:func:`planning.pinch.friction_estimate.estimate_friction` on the observation) the
+    friction is estimated after every execution and the next plan is made with the
+    inverse-variance mean of the identifiable estimates so far
+    (:func:`_combined_params`; the prior ``planner_kwargs["params"]`` until one is);
+    when no plan exists with the estimate the prior is used again (said in the reason).
     """
     if not isinstance(executor, RegraspExecutor):
         raise ValueError(f"executor = {executor!r} does not implement RegraspExecutor")
@@ -143,7 +172,11 @@ def iterate_regrasp(
     if planner is None:
         from planning.pinch.regrasp_program import plan_dynamic_regrasp as planner
     planner_kwargs = dict(planner_kwargs or {})
+    base_params = planner_kwargs.get("params")
+    if estimator is not None and base_params is None:
+        base_params = PinchGraspParams()
     records = []
+    estimates = []
     stopped = f"completed {iterations} iterations"
     for k in range(iterations):
         r_meas = np.asarray(executor.measure_relative_pose(), float)
@@ -152,13 +185,22 @@ def iterate_regrasp(
         if math.hypot(err[0], err[1]) < stop_tolerance[0] and abs(err[2]) < stop_tolerance[1]:
             stopped = f"measured grasp within tolerance of the goal before iteration {k}"
             break
+        kwargs = dict(planner_kwargs)
+        if estimator is not None:
+            kwargs["params"] = _combined_params(base_params, estimates)
         start = time.perf_counter()
         try:
-            plan = planner(r_meas, r_goal, **planner_kwargs)
+            plan = planner(r_meas, r_goal, **kwargs)
+            if estimator is not None and not plan.success and estimates:
+                # The estimate asks for a plan the limits do not allow: plan with the prior.
+                kwargs["params"] = base_params
+                plan = planner(r_meas, r_goal, **kwargs)
+                plan.reason += "; planned with the prior friction (none with the estimate)"
         except ValueError as error:  # e.g. a measured grasp beyond gamma_max
             plan = None
             reason = str(error)
         planning_time = time.perf_counter() - start
+        planned_mu = float(kwargs["params"].mu) if kwargs.get("params") is not None else None
         if plan is None or not plan.success:
             reason = reason if plan is None else plan.reason
             records.append(IterationRecord(k, r_meas, r_true, False, reason, planning_time,
@@ -167,9 +209,14 @@ def iterate_regrasp(
             break
         result = executor.execute(plan)
         r_end_true = result.final_r_f_B_true
+        estimate = None
+        if estimator is not None and result.success:
+            estimate = estimator(result, plan, kwargs["params"])
+            estimates.append(estimate)
         records.append(IterationRecord(
             k, r_meas, r_true, True, plan.reason, planning_time, plan.phase_times, result,
-            result.final_r_f_B_measured, r_end_true, plan,
+            result.final_r_f_B_measured, r_end_true, plan, friction_estimate=estimate,
+            planned_mu=planned_mu,
         ))
         if progress is not None:
             progress(k, records[-1])
@@ -281,7 +328,7 @@ class AnalyticExecutor:
         measured = sim.r_f_B + noise
         q_planned, _, _ = planned(sim.t)
         dev = sim.q_hand - q_planned
-        dev[:, 2] = np.remainder(dev[:, 2] + math.pi, 2 * math.pi) - math.pi
+        dev[:, 2] = wrap_angle(dev[:, 2])
         if sim.success:
             self._r_true = sim.final_r_f_B.copy()
         final_measured = self.measure_relative_pose() if sim.success else measured[-1]
@@ -298,5 +345,7 @@ class AnalyticExecutor:
             sim_time=float(sim.t[-1] - sim.t[0]),
             wall_time=time.perf_counter() - start,
             failure_time=sim.failure_time,
-            extra={"events": sim.events, "q_hand_actual": sim.q_hand, "q_object": sim.q_object},
+            trace=ExecutionTrace(t=sim.t, q_hand=sim.q_hand, q_object=sim.q_object,
+                                 r_f_B=sim.r_f_B),
+            events=list(sim.events),
         )

@@ -127,7 +127,7 @@ def _figures(out: Path, result) -> list[str]:
 
 def run(args) -> int:
     from drake_slide.app.progress import Progress
-    from hardware_sim.pinch.station import write_replay
+    from hardware_sim.common.meshcat import write_replay
     from hardware_sim.spring.experiment import run_spring_experiment
     from hardware_sim.spring.scenario import load_spring_scenario
 
