@@ -63,8 +63,8 @@ def _write_json(path: Path, data: dict) -> None:
 
 
 def _figures(out: Path, result) -> list[str]:
+    from drake_slide.app.figures import new_figure as _new_figure
     from drake_slide.app.figures import spring as figs
-    from drake_slide.app.figures.pinch import _new_figure
 
     files = []
     obj = result.config.extruded_object
