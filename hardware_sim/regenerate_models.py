@@ -13,6 +13,7 @@ from hardware_sim.common import model_sources as wam
 from hardware_sim.common.sdf import write_model_files
 from hardware_sim.pinch import model_sources as pinch
 from hardware_sim.soft_catch import models as soft_catch
+from hardware_sim.spring import models as spring
 
 __all__ = ["GENERATORS", "generate_all", "main"]
 
@@ -21,6 +22,7 @@ GENERATORS = (
     ("WAM", wam.generate_models),
     ("pinch gripper and plate", pinch.generate_models),
     ("soft-catch palm and ball", soft_catch.generate_models),
+    ("Allegro hand, table and extruded object", spring.generate_models),
 )
 
 

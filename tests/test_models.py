@@ -186,7 +186,7 @@ def test_object_keeps_table_4_2_inertia_and_is_valid(station_plant):
 def test_every_model_file_has_a_generator():
     from hardware_sim.regenerate_models import generate_all
 
-    generated = set(generate_all())
+    generated = {name for name in generate_all() if name.endswith(".sdf")}  # + .obj meshes
     files = {path.name for path in models_dir().glob("*.sdf")}
     assert generated == files, (f"models without a generator: {sorted(files - generated)}; "
                                 f"generated but missing: {sorted(generated - files)}")

@@ -24,6 +24,7 @@ from drake_slide.app.commands import (
     plan,
     regrasp,
     soft_catch,
+    spring_regrasp,
     sweep,
     trials,
 )
@@ -50,6 +51,8 @@ SUBCOMMANDS = (
      "pinch-grasp limit surfaces: numeric integral vs ellipsoid A(gamma), Fig. 4.7 example"),
     ("fcmap", fcmap,
      "spring-sliding regrasp (ch. 5): FCmap, most robust curve, robust path, simulation"),
+    ("spring-regrasp", spring_regrasp,
+     "main job, ch. 5: identify, plan and execute the spring regrasp on the Allegro station"),
     ("identify", identify,
      "identify mu, K1, K2, p01, p02 from a fingertip trajectory file (Sec. 5.7.2)"),
     ("soft-catch", soft_catch,

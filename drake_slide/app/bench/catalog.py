@@ -6,7 +6,16 @@ this package is listed.
 
 from __future__ import annotations
 
-from drake_slide.app.bench import caf, engine, feedback, mechanics, planner, spring, station
+from drake_slide.app.bench import (
+    caf,
+    engine,
+    feedback,
+    mechanics,
+    planner,
+    spring,
+    spring_station,
+    station,
+)
 from drake_slide.app.bench.harness import collect
 
 __all__ = ["MODULES", "registry"]
@@ -19,6 +28,7 @@ MODULES = (
     spring,  # FCmap and parameter identification (ch. 5)
     station,  # station real-time factor, main job wall time
     engine,  # trials on the local pool and on Dask: scaling, per-task overhead
+    spring_station,  # Allegro spring station RTF, ch. 5 main job wall time
 )
 
 
