@@ -16,10 +16,10 @@
 
 from __future__ import annotations
 
-import argparse
-import contextlib
-import io
+import subprocess
+import sys
 import tempfile
+from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -79,7 +79,6 @@ def bench_spring_station_rtf(quick: bool) -> BenchResult:
 @register("spring_regrasp.default_wall",
           "default `drake-slide spring-regrasp` wall time (target <= 120 s)")
 def bench_spring_regrasp_wall(quick: bool) -> BenchResult:
-    from drake_slide.app.commands import spring_regrasp
     from drake_slide.params import SpringGraspParams
     from planning.spring.fcmap import SpringRegraspConfig, compute_fcmap, most_robust_curve
     from planning.spring.identify import identify_spring_parameters, make_synthetic_trajectory
@@ -92,12 +91,13 @@ def bench_spring_regrasp_wall(quick: bool) -> BenchResult:
     outcome = {}
 
     def station_run():
-        parser = argparse.ArgumentParser()
-        spring_regrasp.add_arguments(parser)
+        # The command as a user runs it (a fresh interpreter: imports included).
         with tempfile.TemporaryDirectory() as out:
-            args = parser.parse_args(["--out", out, "--json", "--scenario-text", text])
-            with contextlib.redirect_stdout(io.StringIO()):
-                outcome["code"] = spring_regrasp.run(args)
+            done = subprocess.run(
+                [sys.executable, "-m", "drake_slide.app.cli", "spring-regrasp", "--out",
+                 str(Path(out) / "run"), "--json", "--scenario-text", text],
+                capture_output=True, text=True, check=False)
+            outcome["code"] = done.returncode
 
     def model_run():
         scenario = load_spring_scenario(scenario_text=text)

@@ -4,7 +4,8 @@ Identification run (the hand 0.15 m down over 10 s, Sec. 5.7.2), identification 
 K_1^H, K_2^H, p_01^H, p_02^H from its recording, the robust regrasp S -> G planned with
 the identified parameters (Sec. 5.7.3) and executed on the station, and the quasistatic
 model on the executed hand motion (:mod:`hardware_sim.spring.experiment`). Progress on
-stderr. Writes to ``--out`` (atomically, summary.json last):
+stderr. Writes to ``--out`` as one output set (``drake_slide.app.outputs``; ``--out`` checked
+before any work):
 
 * ``summary.json``: identified vs programmed parameters, simulated friction, travel,
   final errors at G (physics and model), object drift, real-time factor, wall time,
@@ -21,14 +22,12 @@ bad input (refused before simulating).
 
 from __future__ import annotations
 
-import json
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-from drake_slide.atomic import atomic_path
+from drake_slide.app.outputs import OutputSet, to_json
 
 __all__ = ["add_arguments", "run"]
 
@@ -49,20 +48,7 @@ def add_arguments(parser) -> None:
                         help="serve Meshcat live and write replay.html of the regrasp run")
 
 
-def _json_default(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    return str(value)
-
-
-def _write_json(path: Path, data: dict) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
-
-
-def _figures(out: Path, result) -> list[str]:
+def _figures(out: OutputSet, result) -> list[str]:
     from drake_slide.app.figures import new_figure as _new_figure
     from drake_slide.app.figures import spring as figs
 
@@ -82,7 +68,7 @@ def _figures(out: Path, result) -> list[str]:
     ax.set_title("Fig. 5.9: identification fit on the station's recording")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    figs.save_figure(fig, out / "fig5_9_identification.png")
+    figs.save_figure(fig, out.path("fig5_9_identification.png"))
     files.append("fig5_9_identification.png")
     plan = result.plan
     if plan is not None and plan.success:
@@ -96,12 +82,12 @@ def _figures(out: Path, result) -> list[str]:
             fig.axes[0].plot(executed[:, 0], executed[:, 1], "b-", lw=1.4,
                              label="executed (station)")
             fig.axes[0].legend(fontsize=7)
-        figs.save_figure(fig, out / "fig5_10_fcmap.png")
+        figs.save_figure(fig, out.path("fig5_10_fcmap.png"))
         files.append("fig5_10_fcmap.png")
         from planning.spring.regrasp import simulate_spring_plan
 
         sim = simulate_spring_plan(plan)
-        figs.save_figure(figs.snapshot_figure(plan, sim), out / "fig5_11_snapshots.png")
+        figs.save_figure(figs.snapshot_figure(plan, sim), out.path("fig5_11_snapshots.png"))
         files.append("fig5_11_snapshots.png")
         if record is not None and result.model_heights is not None:
             window = record.path_slice()
@@ -119,16 +105,13 @@ def _figures(out: Path, result) -> list[str]:
             ax.set_title("Fig. 5.12: executed regrasp vs the model on the executed motion")
             ax.legend(fontsize=7)
             fig.tight_layout()
-            figs.save_figure(fig, out / "fig5_12_execution.png")
+            figs.save_figure(fig, out.path("fig5_12_execution.png"))
             files.append("fig5_12_execution.png")
         del obj
     return files
 
 
 def run(args) -> int:
-    from drake_slide.app.progress import Progress
-    from hardware_sim.common.meshcat import write_replay
-    from hardware_sim.spring.experiment import run_spring_experiment
     from hardware_sim.spring.scenario import load_spring_scenario
 
     started = time.perf_counter()
@@ -140,8 +123,15 @@ def run(args) -> int:
 
         meshcat = Meshcat()
         print(f"meshcat: {meshcat.web_url()}", file=sys.stderr)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    with OutputSet(args.out, command="spring-regrasp") as out:
+        return _run(args, out, scenario, meshcat, started)
+
+
+def _run(args, out: OutputSet, scenario, meshcat, started: float) -> int:
+    from drake_slide.app.progress import Progress
+    from hardware_sim.common.meshcat import frame_camera, write_replay
+    from hardware_sim.spring.experiment import run_spring_experiment
+
     with Progress(100, "spring-regrasp", enabled=not args.json) as bar:
         def progress(note: str, fraction: float) -> None:
             bar.done = 0
@@ -150,7 +140,12 @@ def run(args) -> int:
         result = run_spring_experiment(scenario, meshcat=meshcat, progress=progress)
         files = _figures(out, result)
         if meshcat is not None:
-            write_replay(meshcat, out / "replay.html")
+            record = result.regrasp_record
+            if record is not None and len(record.object_position):
+                # Open the replay on the object and the fingertips round it (0.2 m: the
+                # object's half-height plus the fingers), not on the whole arm from afar.
+                frame_camera(meshcat, record.object_position, pad=0.2)
+            write_replay(meshcat, out.path("replay.html"))
             files.append("replay.html")
         bar.done = 0
         bar.update(100, "done")
@@ -158,12 +153,12 @@ def run(args) -> int:
     summary["wall_time_s"] = time.perf_counter() - started
     summary["scenario"] = args.scenario
     summary["files"] = ["summary.json", *files]
-    _write_json(out / "summary.json", summary)
+    out.write_json("summary.json", summary)
     if args.json:
-        print(json.dumps(summary, indent=2, default=_json_default))
+        print(to_json(summary))
     else:
         _print(summary)
-    print(f"wrote {out}/", file=sys.stderr)
+    print(f"wrote {out.target}/", file=sys.stderr)
     return 0 if result.success else 1
 
 
