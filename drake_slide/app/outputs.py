@@ -216,6 +216,21 @@ class OutputSet:
         fig.savefig(path, format="png", **savefig)
         return path
 
+    def write_figures_and_summary(self, figures, summary: dict, *, close, **savefig) -> list:
+        """Write each ``(name, make_figure)`` of ``figures`` (closing every figure with
+        ``close``), then ``summary.json`` with its ``files`` set; returns the file names."""
+        names = []
+        for name, make in figures:
+            fig = make()
+            try:
+                self.write_figure(name, fig, **savefig)
+            finally:
+                close(fig)
+            names.append(name)
+        summary["files"] = ["summary.json", *names]
+        self.write_json("summary.json", summary)
+        return summary["files"]
+
     # -- finishing ---------------------------------------------------------------------
     def commit(self) -> Path:
         """Swap the staging folder in place of the target; returns the target."""

@@ -103,17 +103,7 @@ def write_outputs(out: OutputSet, summary: dict, fig_data: dict) -> list[str]:
         ("figB4_cor_on_y_axis.png", lambda: figs.figure_b4(plt, fig_data)),
         ("fig4_7_four_finger_gls.png", lambda: figs.figure_4_7(plt)),
     )
-    names = []
-    for name, make in figures:
-        fig = make()
-        try:
-            out.write_figure(name, fig, dpi=110)
-        finally:
-            plt.close(fig)
-        names.append(name)
-    summary["files"] = ["summary.json", *names]
-    out.write_json("summary.json", summary)
-    return summary["files"]
+    return out.write_figures_and_summary(figures, summary, close=plt.close, dpi=110)
 
 
 def format_table(summary: dict, out_dir: Path) -> str:

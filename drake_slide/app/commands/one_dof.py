@@ -181,17 +181,7 @@ def write_outputs(out: OutputSet, summary: dict, fig_data: dict) -> list[str]:
          lambda: figs.figure_uncertainty(plt, fig_data, inputs["epsilon"])),
         ("fig4_4_error_reduction.png", lambda: figs.figure_errors(plt, fig_data, inputs["rho"])),
     )
-    names = []
-    for name, make in figures:
-        fig = make()
-        try:
-            out.write_figure(name, fig, dpi=120)
-        finally:
-            plt.close(fig)
-        names.append(name)
-    summary["files"] = ["summary.json", *names]
-    out.write_json("summary.json", summary)
-    return summary["files"]
+    return out.write_figures_and_summary(figures, summary, close=plt.close, dpi=120)
 
 
 def format_table(summary: dict, out_dir: Path) -> str:
