@@ -29,6 +29,8 @@ from hardware_sim.pinch.scenario import load_scenario
 from hardware_sim.pinch.station import run
 from hardware_sim.soft_catch.scenario import load_soft_catch_scenario
 from hardware_sim.soft_catch.station import build_soft_catch_station, simulate_soft_catch
+from hardware_sim.spring.scenario import load_spring_scenario
+from hardware_sim.spring.station import run_spring_station
 
 CHROMIUM = shutil.which("chromium")
 pytestmark = [
@@ -127,3 +129,21 @@ def test_soft_catch_replay_opens_on_the_palm_and_the_ball(tmp_path):
     write_replay(meshcat, html)
     rgb = _render(html, tmp_path / "catch.png", tmp_path)
     _check_render(rgb, name="soft-catch replay", hand_min=0.005, object_min=0.0004)
+
+
+def test_spring_replay_opens_on_the_hand_and_the_object(tmp_path):
+    html = tmp_path / "spring" / "replay.html"
+    scenario = load_spring_scenario(scenario_text="{simulation_duration: 0.05}")
+    meshcat = Meshcat()
+    station, simulator = run_spring_station(scenario=scenario, meshcat=meshcat)
+    camera, target = station.frame_replay_camera(simulator.get_context())
+    obj = station.plant.GetBodyByName("extruded_object", station.models.object)
+    centre = obj.EvalPoseInWorld(station.plant.GetMyContextFromRoot(
+        simulator.get_context())).translation()
+    assert np.linalg.norm(target - centre) < 0.2, "the camera does not look at the object"
+    assert np.linalg.norm(camera - target) < 1.5, "the camera is not close to the hand"
+    _paint(meshcat, station.plant, station.scene_graph, station.models.hand,
+           station.models.object)
+    write_replay(meshcat, html)
+    rgb = _render(html, tmp_path / "spring.png", tmp_path)
+    _check_render(rgb, name="spring replay", hand_min=0.005, object_min=0.003)

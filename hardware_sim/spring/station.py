@@ -79,9 +79,10 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_slide.params import SpringGraspParams
 from hardware_sim.common.controller import WamController, add_wam_controller, make_control_plant
-from hardware_sim.common.meshcat import add_meshcat
+from hardware_sim.common.meshcat import add_meshcat, frame_trajectories
 from hardware_sim.common.models import WAM_URL, make_parser
 from hardware_sim.common.runtime import tune_allocator
+from hardware_sim.common.simulator import create_simulator
 from hardware_sim.common.vision import (
     CafEstimator,
     MotionCaptureSensor,
@@ -138,6 +139,11 @@ class SpringModels:
     hand: ModelInstanceIndex
     table: ModelInstanceIndex
     object: ModelInstanceIndex
+
+
+# Radius [m] round the palm and the object that the replay camera keeps in view (the
+# object is ~0.1 m across, the fingertips reach ~0.1 m from the palm).
+REPLAY_PAD = 0.12
 
 
 def programmed_fingers(scenario: SpringScenario) -> SpringGraspParams:
@@ -384,11 +390,23 @@ class SpringStation:
     initial_hand: np.ndarray
 
     def create_simulator(self) -> Simulator:
-        simulator = Simulator(self.diagram)
-        simulator.set_target_realtime_rate(0.0)
-        self.controller.prime(simulator.get_mutable_context())
-        simulator.Initialize()
-        return simulator
+        """A simulator on a fresh default context (the scenario's initial grasp)."""
+        return create_simulator(self.diagram, self.controller)
+
+    def frame_replay_camera(self, root_context) -> tuple[np.ndarray, np.ndarray]:
+        """Point the Meshcat camera at the hand and the object: at every position the
+        palm and the object took in the run so far (the ``plant_state`` log, or the
+        current state). Call it before ``write_replay``. Returns (camera, target) [m]."""
+        if self.meshcat is None:
+            raise ValueError("meshcat: the station has no Meshcat (pass meshcat=)")
+        plant = self.plant
+        states = plant.GetPositions(plant.GetMyContextFromRoot(root_context))[:, None]
+        if "plant_state" in self.loggers:
+            logged = self.loggers["plant_state"].FindLog(root_context).data()
+            states = logged if logged.shape[1] else states
+        bodies = [plant.GetBodyByName("allegro_palm", self.models.hand),
+                  plant.GetBodyByName("extruded_object", self.models.object)]
+        return frame_trajectories(self.meshcat, plant, states, bodies, pad=REPLAY_PAD)
 
     def palm_pose_for_hand(self, p_h) -> RigidTransform:
         """Palm pose in the world for the thesis' hand position p_h (2, in B) [m]."""

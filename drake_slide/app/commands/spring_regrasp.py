@@ -142,8 +142,8 @@ def _run(args, out: OutputSet, scenario, meshcat, started: float) -> int:
         if meshcat is not None:
             record = result.regrasp_record
             if record is not None and len(record.object_position):
-                # Open the replay on the object and the fingertips round it (0.2 m: the
-                # object's half-height plus the fingers), not on the whole arm from afar.
+                # Open the replay on the object and the fingers round it (0.2 m: the
+                # object's half-size plus the fingers), not on the whole arm from afar.
                 frame_camera(meshcat, record.object_position, pad=0.2)
             write_replay(meshcat, out.path("replay.html"))
             files.append("replay.html")
