@@ -32,6 +32,7 @@ __all__ = [
     "VisionConfig",
     "VisualizationConfig",
     "array_field",
+    "check_seed",
     "check_angle_deg",
     "check_plant_tolerances",
     "load_named_scenario",
@@ -228,6 +229,13 @@ class VisualizationConfig:
 
     def validate(self, path: str) -> None:
         check_in_range(f"{path}.publish_period", self.publish_period, 1e-3, 10.0)
+
+
+
+def check_seed(value, path: str = "random_seed") -> None:
+    """Raise ``ValueError`` unless a scenario's seed is an integer >= 0 (bools refused)."""
+    if isinstance(value, bool) or int(value) != value or value < 0:
+        raise ValueError(f"{path} = {value!r} breaks 'integer >= 0'")
 
 
 # --- loading --------------------------------------------------------------------------

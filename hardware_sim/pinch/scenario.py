@@ -46,6 +46,7 @@ from hardware_sim.common.scenario import (
     VisualizationConfig,
     check_angle_deg,
     check_plant_tolerances,
+    check_seed,
     load_named_scenario,
     named_scenarios_in,
 )
@@ -323,9 +324,7 @@ class Scenario:
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first field that is out of range."""
-        if isinstance(self.random_seed, bool) or int(self.random_seed) != self.random_seed \
-                or self.random_seed < 0:
-            raise ValueError(f"random_seed = {self.random_seed!r} breaks 'integer >= 0'")
+        check_seed(self.random_seed)
         check_in_range("simulation_duration", self.simulation_duration, 0.0, MAX_DURATION)
         check_in_range("plane_height", self.plane_height, 0.0, 5.0)
         config = self.plant_config

@@ -31,6 +31,7 @@ from hardware_sim.common.scenario import (
     VisualizationConfig,
     array_field,
     check_plant_tolerances,
+    check_seed,
     load_named_scenario,
     named_scenarios_in,
 )
@@ -380,9 +381,7 @@ class SoftCatchScenario:
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first field that is out of range."""
-        if isinstance(self.random_seed, bool) or int(self.random_seed) != self.random_seed \
-                or self.random_seed < 0:
-            raise ValueError(f"random_seed = {self.random_seed!r} breaks 'integer >= 0'")
+        check_seed(self.random_seed)
         # At most MAX_DURATION simulated seconds (a catch is over in ~2 s).
         check_in_range("simulation_duration", self.simulation_duration, 0.0, MAX_DURATION,
                        low_open=True)

@@ -38,6 +38,7 @@ from hardware_sim.common.scenario import (
     VisionConfig,
     VisualizationConfig,
     array_field,
+    check_seed,
     load_named_scenario,
     named_scenarios_in,
 )
@@ -298,9 +299,7 @@ class SpringScenario:
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first field that is out of range."""
-        if isinstance(self.random_seed, bool) or int(self.random_seed) != self.random_seed \
-                or self.random_seed < 0:
-            raise ValueError(f"random_seed = {self.random_seed!r} breaks 'integer >= 0'")
+        check_seed(self.random_seed)
         check_positive("simulation_duration", self.simulation_duration, allow_zero=True)
         check_in_range("settle_time", self.settle_time, 0.0, 10.0)
         config = self.plant_config
