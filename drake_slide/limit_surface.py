@@ -34,6 +34,7 @@ __all__ = [
     "limit_surface_value",
     "limit_surface_wrench",
     "sliding_direction",
+    "solve_gauge_rows",
     "wrench_map",
 ]
 
@@ -277,96 +278,20 @@ class GraspLimitSurface:
 
     # -- membership --------------------------------------------------------------------
     def solve_gauge(self, f, *, tol: float = 1e-12, max_iterations: int = 50) -> GaugeResult:
-        """Gauge of float wrenches f (N, 3) by Newton's method on min{h(u) : u . f = 1}.
-
-        The minimum value is 1/gauge(f). h is a norm, so its restriction to the plane
-        u . f = 1 is smooth and strictly convex; damped Newton converges in a handful of
-        iterations from the minimiser of the quadratic surrogate sqrt(u^T Bq u). Each row
-        is solved for its unit direction (gauge(f) = |f| gauge(f/|f|)), so tiny wrenches
-        converge like large ones; converged rows leave the active set. Zero rows get
-        gauge 0 and a zero normal.
-        """
+        """Gauge of float wrenches f (N, 3) by Newton's method on min{h(u) : u . f = 1}
+        (:func:`solve_gauge_rows` with this surface on every row)."""
         f = np.atleast_2d(np.asarray(f, dtype=float))
-        zero_rows = ~np.any(f != 0.0, axis=1)
-        if np.any(zero_rows):
-            # gauge(0) = 0 with no maximiser; solving them would stall the all-rows
-            # convergence test below for max_iterations x 30 line-search steps.
-            gauge = np.zeros(f.shape[0])
-            normal = np.zeros_like(f)
-            iterations = 0
-            if not np.all(zero_rows):
-                sub = self.solve_gauge(f[~zero_rows], tol=tol, max_iterations=max_iterations)
-                gauge[~zero_rows], normal[~zero_rows] = sub.gauge, sub.normal
-                iterations = sub.iterations
-            return GaugeResult(gauge=gauge, normal=normal, iterations=iterations)
-        fs = f / self.scale  # scaled coordinates: u = u~/s, so u . f = u~ . (f/s)
-        # The gauge is positively homogeneous and its maximiser does not depend on |f|:
-        # solve for the unit direction so Newton sees an O(1) problem for any |f|.
-        size = np.sqrt(np.sum(fs * fs, axis=1))
-        fhat = fs / size[:, None]
-        # Start at the minimiser of the quadratic surrogate on the plane u . fhat = 1.
-        w0 = np.einsum("ij,nj->ni", self._Bq_inv, fhat)  # not matmul (BLAS threads: see Gamma)
-        u0 = w0 / np.sum(w0 * fhat, axis=1)[:, None]
-        # Orthonormal basis P (N, 3, 2) of the plane orthogonal to fs.
-        helper = np.where(np.abs(fhat[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-        e1 = helper - np.sum(helper * fhat, axis=1)[:, None] * fhat
-        e1 /= np.linalg.norm(e1, axis=1)[:, None]
-        e2 = np.cross(fhat, e1)
-        basis = np.stack([e1, e2], axis=2)
-        bs = self._Bs
+        n = f.shape[0]
+        return solve_gauge_rows(np.broadcast_to(self._Bs, (n,) + self._Bs.shape),
+                                np.broadcast_to(self.scale, (n, 3)),
+                                np.broadcast_to(self._Bq_inv, (n, 3, 3)), f,
+                                tol=tol, max_iterations=max_iterations)
 
-        def h_only(u):
-            bu = np.einsum("nij,kj->kni", bs, u)  # (N, n, 3)
-            return np.sum(np.sqrt(np.maximum(np.sum(bu * u[:, None, :], axis=2), 1e-300)), 1)
-
-        def h_grad_hess(u):
-            bu = np.einsum("nij,kj->kni", bs, u)  # (N, n, 3)
-            s = np.sqrt(np.maximum(np.sum(bu * u[:, None, :], axis=2), 1e-300))  # (N, n)
-            h = np.sum(s, axis=1)
-            grad = np.sum(bu / s[:, :, None], axis=1)
-            hess = np.einsum("kn,nij->kij", 1.0 / s, bs) - np.einsum(
-                "kni,knj->kij", bu, bu / (s**3)[:, :, None]
-            )
-            return h, grad, hess
-
-        u = u0.copy()
-        h, grad, hess = h_grad_hess(u)
-        # Newton on the rows not yet converged (active set), Armijo backtracking on h only.
-        active = np.arange(f.shape[0])
-        iterations = 0
-        for iterations in range(1, max_iterations + 1):  # noqa: B007 (reported)
-            pa = basis[active]
-            g2 = np.einsum("nij,ni->nj", pa, grad)
-            h2 = np.einsum("nia,nij,njb->nab", pa, hess, pa)
-            step = -np.linalg.solve(h2 + 1e-15 * np.eye(2)[None], g2[..., None])[..., 0]
-            decrement = -np.sum(g2 * step, axis=1)
-            done = decrement <= tol * np.maximum(h[active], 1e-300)
-            if np.any(done):
-                # Converged rows take their last (full) Newton step: the decrement test
-                # bounds the error of u* by ~sqrt(tol); one more step squares it.
-                finished = active[done]
-                u[finished] += np.einsum("nij,nj->ni", pa[done], step[done])
-                h[finished] = h_only(u[finished])
-            if np.all(done):
-                break
-            keep = ~done
-            active, pa, step, decrement = active[keep], pa[keep], step[keep], decrement[keep]
-            t = np.ones(active.size)
-            trial = np.arange(active.size)
-            for _ in range(30):
-                u_try = u[active[trial]] + np.einsum("nij,nj->ni", pa[trial],
-                                                     t[trial, None] * step[trial])
-                bad = h_only(u_try) > h[active[trial]] - 0.25 * t[trial] * decrement[trial]
-                if not np.any(bad):
-                    break
-                trial = trial[bad]
-                t[trial] *= 0.5
-            u[active] = u[active] + np.einsum("nij,nj->ni", pa, t[:, None] * step)
-            h_a, grad, hess = h_grad_hess(u[active])
-            h[active] = h_a
-        gauge = size / h
-        normal = (u / h[:, None]) / self.scale  # back to unscaled twist coordinates
-        return GaugeResult(gauge=gauge, normal=normal, iterations=iterations)
+    @property
+    def gauge_data(self) -> tuple:
+        """(scaled support matrices Bs (n, 3, 3), scale (3,), surrogate inverse (3, 3)):
+        what :func:`solve_gauge_rows` takes for this surface."""
+        return self._Bs, self.scale, self._Bq_inv
 
     def gauge(self, f):
         """gauge(f) = max{u . f : h(u) <= 1} for wrenches f (3,) or (N, 3) in B+.
@@ -400,3 +325,99 @@ class GraspLimitSurface:
         f = np.atleast_2d(np.asarray(f, dtype=float)) / self.scale
         w = np.einsum("ij,nj->ni", self._bsum_inv, f)
         return np.sqrt(np.maximum(np.sum(f * w, axis=1), 0.0))
+
+
+def solve_gauge_rows(bs, scale, bq_inv, f, *, tol: float = 1e-12,
+                     max_iterations: int = 50) -> GaugeResult:
+    """Gauges of float wrenches f (N, 3), each row against its own grasp limit surface,
+    by damped Newton on min{h(u) : u . f = 1} (the minimum is 1/gauge(f)).
+
+    Row k's surface is given in scaled coordinates (:attr:`GraspLimitSurface.gauge_data`):
+    support matrices ``bs[k]`` (n, 3, 3), ``scale[k]`` (3,) and the inverse of the quadratic
+    surrogate ``bq_inv[k]`` (3, 3) (broadcast views are fine). h is a norm, so its
+    restriction to the plane u . f = 1 is smooth and strictly convex; Newton converges in
+    a handful of iterations from the minimiser of the surrogate sqrt(u^T Bq u). Each row
+    is solved for its unit direction (gauge(f) = |f| gauge(f/|f|)), so tiny wrenches
+    converge like large ones; converged rows leave the active set. Zero rows get gauge 0
+    and a zero normal. One solver for one surface (:meth:`GraspLimitSurface.solve_gauge`)
+    and for the planner's rows of several surfaces
+    (:class:`planning.pinch.gauge_batch.GaugeRows`).
+    """
+    f = np.atleast_2d(np.asarray(f, dtype=float))
+    n = f.shape[0]
+    gauge, normal = np.zeros(n), np.zeros((n, 3))
+    nonzero = np.any(f != 0.0, axis=1)
+    if not np.any(nonzero):
+        # gauge(0) = 0 with no maximiser; solving such rows would stall the convergence
+        # test below for max_iterations x 30 line-search steps.
+        return GaugeResult(gauge=gauge, normal=normal, iterations=0)
+    if not np.all(nonzero):
+        sub = solve_gauge_rows(bs[nonzero], scale[nonzero], bq_inv[nonzero], f[nonzero],
+                               tol=tol, max_iterations=max_iterations)
+        gauge[nonzero], normal[nonzero] = sub.gauge, sub.normal
+        return GaugeResult(gauge=gauge, normal=normal, iterations=sub.iterations)
+    fs = f / scale  # scaled coordinates: u = u~/s, so u . f = u~ . (f/s)
+    size = np.sqrt(np.sum(fs * fs, axis=1))
+    fhat = fs / size[:, None]
+    # Start at the minimiser of the quadratic surrogate on the plane u . fhat = 1.
+    w0 = np.einsum("kij,kj->ki", bq_inv, fhat)  # not matmul (BLAS threads: see Gamma)
+    u = w0 / np.sum(w0 * fhat, axis=1)[:, None]
+    # Orthonormal basis P (N, 3, 2) of the plane orthogonal to fs.
+    helper = np.where(np.abs(fhat[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    e1 = helper - np.sum(helper * fhat, axis=1)[:, None] * fhat
+    e1 /= np.linalg.norm(e1, axis=1)[:, None]
+    e2 = np.cross(fhat, e1)
+    basis = np.stack([e1, e2], axis=2)
+
+    def h_only(b, uu):
+        bu = np.einsum("knij,kj->kni", b, uu)  # (N, n, 3)
+        return np.sum(np.sqrt(np.maximum(np.sum(bu * uu[:, None, :], axis=2), 1e-300)), 1)
+
+    def h_grad_hess(b, uu):
+        bu = np.einsum("knij,kj->kni", b, uu)
+        s = np.sqrt(np.maximum(np.sum(bu * uu[:, None, :], axis=2), 1e-300))  # (N, n)
+        grad = np.sum(bu / s[:, :, None], axis=1)
+        hess = np.einsum("kn,knij->kij", 1.0 / s, b) - np.einsum(
+            "kni,knj->kij", bu, bu / (s**3)[:, :, None])
+        return np.sum(s, axis=1), grad, hess
+
+    h, grad, hess = h_grad_hess(bs, u)
+    # Newton on the rows not yet converged (active set), Armijo backtracking on h only.
+    active = np.arange(n)
+    iterations = 0
+    for iterations in range(1, max_iterations + 1):  # noqa: B007 (reported)
+        pa = basis[active]
+        g2 = np.einsum("nij,ni->nj", pa, grad)
+        h2 = np.einsum("nia,nij,njb->nab", pa, hess, pa)
+        # The 2 x 2 Newton system in closed form.
+        det = h2[:, 0, 0] * h2[:, 1, 1] - h2[:, 0, 1] * h2[:, 1, 0] + 1e-30
+        step = -np.stack([h2[:, 1, 1] * g2[:, 0] - h2[:, 0, 1] * g2[:, 1],
+                          -h2[:, 1, 0] * g2[:, 0] + h2[:, 0, 0] * g2[:, 1]], axis=1) / det[:, None]
+        decrement = -np.sum(g2 * step, axis=1)
+        done = decrement <= tol * np.maximum(h[active], 1e-300)
+        if np.any(done):
+            # Converged rows take their last (full) Newton step: the decrement test
+            # bounds the error of u* by ~sqrt(tol); one more step squares it.
+            finished = active[done]
+            u[finished] += np.einsum("nij,nj->ni", pa[done], step[done])
+            h[finished] = h_only(bs[finished], u[finished])
+        if np.all(done):
+            break
+        keep = ~done
+        active, pa, step, decrement = active[keep], pa[keep], step[keep], decrement[keep]
+        t = np.ones(active.size)
+        trial = np.arange(active.size)
+        for _ in range(30):
+            rows = active[trial]
+            u_try = u[rows] + np.einsum("nij,nj->ni", pa[trial], t[trial, None] * step[trial])
+            bad = h_only(bs[rows], u_try) > h[rows] - 0.25 * t[trial] * decrement[trial]
+            if not np.any(bad):
+                break
+            trial = trial[bad]
+            t[trial] *= 0.5
+        u[active] = u[active] + np.einsum("nij,nj->ni", pa, t[:, None] * step)
+        h_a, grad, hess = h_grad_hess(bs[active], u[active])
+        h[active] = h_a
+    gauge = size / h
+    normal = (u / h[:, None]) / scale  # back to unscaled twist coordinates
+    return GaugeResult(gauge=gauge, normal=normal, iterations=iterations)
