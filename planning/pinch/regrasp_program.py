@@ -150,6 +150,10 @@ class PlannerConfig:
     # Rate limits as one row s^2 - (value / lim)^2 >= 0 per sample (see program_rows)
     # instead of two linear ones.
     squared_rate_rows: bool = False
+    # Give the solver all named constraint groups as one constraint (one Python callback
+    # and one AutoDiff conversion per evaluation instead of seven); the failure report
+    # still names the groups (by row ranges). False: one constraint per group.
+    merged_constraints: bool = True
 
     def __post_init__(self):
         if self.solver not in SOLVERS:
@@ -800,6 +804,21 @@ class _Evaluator:
 
         return constraint
 
+    def make_merged(self):
+        """One constraint of every group's rows, in CONSTRAINT_NAMES order."""
+        def constraint(z):
+            if z.dtype == object:
+                zv = ExtractValue(z).ravel()
+                dz = ExtractGradient(z)
+                rows = self.values(zv)
+                val = np.concatenate([rows[n][0].val for n in CONSTRAINT_NAMES])
+                grad = np.concatenate([rows[n][0].grad for n in CONSTRAINT_NAMES])
+                return InitializeAutoDiff(val, grad @ dz)
+            rows = self.values(np.asarray(z, dtype=float))
+            return np.concatenate([rows[n][0].val for n in CONSTRAINT_NAMES])
+
+        return constraint
+
 
 def _objective_weights(problem: RegraspProblem, robust: bool = False) -> np.ndarray:
     """Linear cost c . x: time_weight per second of motion plus the utilisation s
@@ -848,10 +867,18 @@ def _build_program(problem: RegraspProblem, x0: np.ndarray, robust: bool = False
     ).set_description("utilisation_and_margin_bounds")
     evaluator = _Evaluator(problem)
     rows = evaluator.values(np.asarray(x0, float))
-    for name in CONSTRAINT_NAMES:
-        _, lower, upper = rows[name]
-        binding = prog.AddConstraint(evaluator.make(name), lower, upper, xs, description=name)
-        binding.evaluator().set_description(name)
+    if cfg.merged_constraints:
+        lower = np.concatenate([rows[n][1] for n in CONSTRAINT_NAMES])
+        upper = np.concatenate([rows[n][2] for n in CONSTRAINT_NAMES])
+        binding = prog.AddConstraint(evaluator.make_merged(), lower, upper, xs,
+                                     description="regrasp_rows")
+        binding.evaluator().set_description("regrasp_rows")
+    else:
+        for name in CONSTRAINT_NAMES:
+            _, lower, upper = rows[name]
+            binding = prog.AddConstraint(evaluator.make(name), lower, upper, xs,
+                                         description=name)
+            binding.evaluator().set_description(name)
     prog.AddLinearCost(_objective_weights(problem, robust), 0.0, xs)
     if cfg.regularisation > 0:
         scale = np.array([0.1] * 3 + [0.05, 0.05, 0.3] * 2 + [0.5, 0.5, 3.0] + [0.05, 0.05, 0.3])
@@ -940,11 +967,29 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
     x = result.GetSolution(xs)
     status = str(result.get_solution_result()).split(".")[-1]
     if not result.is_success():
-        failed = result.GetInfeasibleConstraintNames(prog, tol=cfg.feasibility_tolerance)
-        if failed:
+        if cfg.merged_constraints:
+            groups = _violated_groups(problem, x, cfg.feasibility_tolerance)
+        else:
+            failed = result.GetInfeasibleConstraintNames(prog, tol=cfg.feasibility_tolerance)
             groups = sorted({name.split("[")[0] for name in failed})
+        if groups:
             status += "; infeasible: " + ", ".join(groups)
     return x, bool(result.is_success()), status, evaluator.evaluations
+
+
+def _violated_groups(problem: RegraspProblem, x: np.ndarray, tol: float) -> list:
+    """Names of the constraint groups with a row outside its bounds by more than tol at
+    x (what ``GetInfeasibleConstraintNames`` reports for separate constraints)."""
+    if not np.all(np.isfinite(x)):
+        return []
+    rows = problem.program_rows(np.asarray(x, float))
+    out = []
+    for name in CONSTRAINT_NAMES:
+        value, lower, upper = rows[name]
+        value = _val(value)
+        if np.any(value < lower - tol) or np.any(value > upper + tol):
+            out.append(name)
+    return sorted(out)
 
 
 def _acceptable(problem: RegraspProblem, x: np.ndarray) -> bool:
