@@ -258,7 +258,15 @@ def _connect(engine: Engine):
         return client, None
     # A task whose worker dies is reported to us at once (KilledWorker) and retried
     # once by us, like any failed task, instead of the scheduler's silent 3 retries.
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+    # The workers' statistical profiler samples every task's Python stack every 10 ms
+    # while holding the GIL; on station runs (pure Python controllers) it cost 10-35 %
+    # of each task's wall time (``drake-slide bench --only engine.dask_scaling``).
+    # worker-saturation 1.0: a worker holds only the task it runs (Dask's default 1.1
+    # rounds up to two per single-threaded worker, so at the end of a sweep one worker
+    # could sit idle while the other still had a task queued).
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                          "distributed.scheduler.worker-saturation": 1.0,
+                          "distributed.worker.profile.enabled": False}):
         cluster = distributed.LocalCluster(
             n_workers=engine.workers, threads_per_worker=1, processes=True,
             dashboard_address=":0", silence_logs=logging.ERROR)

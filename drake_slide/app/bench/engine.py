@@ -18,10 +18,12 @@ execute, settle -- with a fast approach, as in the tests), through
   overhead (wall - sum of trial walls) in percent of the trials' walls. Baseline: the
   same for the trials run in this process. Target <= 5 %.
 
-Each configuration runs once (a run is minutes on a shared machine). The machine's 2
-cores are shared, so scaling numbers are a lower bound of what an idle machine gives:
-``cpu_count``, the load average at the start, and the trials' CPU time over their wall
-time (< 1 when other processes take the cores) are reported beside them. ``--quick``
+Each scaling entry alternates 1- and 2-worker runs, three times each (once with
+``--quick``), and compares the medians: the machine's speed drifts by up to ~30 % over
+minutes. The machine's 2 cores are shared, so scaling numbers are a lower bound of what
+an idle machine gives: ``cpu_count``, the load average at the start, and the trials' CPU
+time over their wall time (< 1 when other processes take the cores) are reported beside
+them. ``--quick``
 runs 8 station holds of 0.5 s (:func:`~hardware_sim.pinch.trials.run_hold`: build the
 station, simulate with motion capture and CAF; no planning) instead, with the same
 targets (the overhead target then holds against a task ~10x shorter than a trial).
@@ -43,6 +45,7 @@ __all__ = ["TRIAL_TEXT", "bench_tasks"]
 TRIAL_TEXT = "{executor: {approach_max_velocity: 2.0, approach_max_acceleration: 6.0}}"
 TRIALS = 8
 SEED = 3
+REPEATS = 3  # alternating 1- and 2-worker runs per scaling entry (1 with --quick)
 
 _RUNS: dict[tuple, dict] = {}
 
@@ -59,9 +62,9 @@ def bench_tasks(quick: bool):
                        for i in range(TRIALS)]
 
 
-def _run(kind: str, workers: int, quick: bool) -> dict:
-    """Wall time of the bench tasks on an engine (cached per configuration)."""
-    key = (kind, workers, quick)
+def _run(kind: str, workers: int, quick: bool, repeat: int = 0) -> dict:
+    """Wall time of the bench tasks on an engine (cached per configuration and repeat)."""
+    key = (kind, workers, quick, repeat)
     if key not in _RUNS:
         function, tasks = bench_tasks(quick)
         load = os.getloadavg()[0]
@@ -93,32 +96,46 @@ def _run(kind: str, workers: int, quick: bool) -> dict:
 
 
 def _scaling(name: str, kind: str, baseline_kind: str, quick: bool) -> BenchResult:
-    one = _run(baseline_kind, 1, quick)
-    two = _run(kind, 2, quick)
-    speedup = one["wall"] / two["wall"]
-    same = two["numbers"] == one["numbers"]
+    # The machine's speed drifts by up to ~30 % over minutes (shared host): the 1- and
+    # 2-worker runs alternate, REPEATS times each, and the ratio is of the medians.
+    repeats = 1 if quick else REPEATS
+    ones, twos = [], []
+    for r in range(repeats):
+        ones.append(_run(baseline_kind, 1, quick, r))
+        twos.append(_run(kind, 2, quick, r))
+    one_walls = np.array([run["wall"] for run in ones])
+    two_walls = np.array([run["wall"] for run in twos])
+    one_wall, two_wall = float(np.median(one_walls)), float(np.median(two_walls))
+    one, two = ones[0], twos[0]
+    same = all(run["numbers"] == one["numbers"] for run in ones + twos)
+    startup_one = float(np.median([run["startup"] for run in ones]))
+    startup_two = float(np.median([run["startup"] for run in twos]))
     return BenchResult(
         name=name,
         description=f"{len(one['task_walls'])} {'station holds' if quick else 'trials'} "
                     f"on {Engine(kind, workers=2).describe()}, wall s",
-        unit="s", median=two["wall"], p25=two["wall"], p75=two["wall"],
+        unit="s", median=two_wall, p25=float(np.percentile(two_walls, 25)),
+        p75=float(np.percentile(two_walls, 75)),
         baseline_name=f"the same on {Engine(baseline_kind, workers=1).describe()}",
-        baseline_median=one["wall"], baseline_p25=one["wall"], baseline_p75=one["wall"],
-        limit=one["wall"] / 1.8, repeats=1,
-        extra={"speedup (1 worker / 2 workers)": round(speedup, 2),
+        baseline_median=one_wall, baseline_p25=float(np.percentile(one_walls, 25)),
+        baseline_p75=float(np.percentile(one_walls, 75)),
+        limit=one_wall / 1.8, repeats=repeats,
+        extra={"speedup (1 worker / 2 workers, medians)": round(one_wall / two_wall, 2),
+               "speedup of each alternating pair": [round(float(a / b), 2) for a, b in
+                                                    zip(one_walls, two_walls, strict=True)],
                "speedup without the start-up (pool/cluster start, worker imports)": round(
-                   (one["wall"] - one["startup"]) / (two["wall"] - two["startup"]), 2),
-               "start-up [s] (1 worker, 2 workers)": (round(one["startup"], 2),
-                                                      round(two["startup"], 2)),
-               "same numbers with 1 and 2 workers": same,
+                   (one_wall - startup_one) / (two_wall - startup_two), 2),
+               "start-up [s] (1 worker, 2 workers)": (round(startup_one, 2),
+                                                      round(startup_two, 2)),
+               "same numbers with 1 and 2 workers, every repeat": same,
                "mean trial wall [s] (1 worker, 2 workers)": (
-                   round(float(np.mean(one["task_walls"])), 2),
-                   round(float(np.mean(two["task_walls"])), 2)),
+                   round(float(np.mean([r["task_walls"].mean() for r in ones])), 2),
+                   round(float(np.mean([r["task_walls"].mean() for r in twos])), 2)),
                "trial CPU / wall (1 worker, 2 workers)": (
                    round(float(np.nanmean(one["task_cpu"] / one["task_walls"])), 2),
                    round(float(np.nanmean(two["task_cpu"] / two["task_walls"])), 2)),
                "cpu_count, 1-min load average at start": (os.cpu_count(),
-                                                          round(two["load"], 2))},
+                                                          round(one["load"], 2))},
     )
 
 
