@@ -128,12 +128,13 @@ def iteration_errors_figure(summary: dict):
             high = np.array([_value(r[key], "max") for r in rows])
             line, = ax.plot(steps, median, "o-", lw=1.2, label=_label(cell["fields"]))
             ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.08, lw=0)
-    labels = ["start"] + [f"after {k}" for k in range(len(summary["cells"][0]
-                                                          ["per_iteration"]) - 1)]
+    labels = ["start"] + [f"after regrasp {k + 1}" for k in range(
+        len(summary["cells"][0]["per_iteration"]) - 1)]
     for ax, what in zip(axes, ("position error |(x, y)| [mm]", r"$|\theta|$ error [deg]")):
         ax.axhline(5.0, color="tab:red", ls="--", lw=0.8)
         ax.set_xticks(range(len(labels)), labels)
-        ax.set_yscale("symlog", linthresh=1.0)
+        ax.set_yscale("symlog", linthresh=1.0)  # linear below 1 (errors reach 0)
+        ax.set_ylim(bottom=0.0)
         ax.set_ylabel(what)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=6, ncol=2)
