@@ -16,11 +16,8 @@ slow move between regrasps does not dominate the run time; it changes no regrasp
 
 from __future__ import annotations
 
-import concurrent.futures
 import math
-import sys
 import time
-import traceback
 from pathlib import Path
 
 import numpy as np
@@ -134,9 +131,11 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                   workers: int = 2, fast_approach: bool = True, progress=None,
                   save_dir: str | None = None) -> list[dict]:
     """Every (friction, loop, start) case; ``starts`` is a list of (label, r_init).
-    Cases run in ``workers`` processes (1: in this process)."""
+    Cases run on the local engine of :mod:`hardware_sim.common.engine` with ``workers``
+    processes (1: in this process); a case whose worker fails twice is reported with its
+    inputs and returned as a failed case, the others complete."""
+    from hardware_sim.common.engine import Engine, Task, run_tasks
     from hardware_sim.pinch.regrasp import LOOP_MODES
-    from hardware_sim.pinch.trials import _pool_context
 
     for loop in loops:
         if loop not in LOOP_MODES:
@@ -144,34 +143,28 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
     for mu in frictions:
         if not 0.0 < float(mu) < 1.0:
             raise ValueError(f"friction = {mu!r} breaks '0 < friction < 1'")
+    engine = Engine("local", workers=workers)
+    engine.validate()
     cases = [(float(mu), loop, label, r, 1000 * seed + k)
              for mu in frictions for k, (label, r) in enumerate(starts) for loop in loops]
-    results = []
+    tasks = [Task(f"{mu:.3f}-{loop}-{label}-{i}",
+                  dict(friction=mu, loop=loop, r_init=np.asarray(r, float).tolist(), seed=s,
+                       label=label, iterations=iterations, fast_approach=fast_approach,
+                       save_dir=save_dir))
+             for i, (mu, loop, label, r, s) in enumerate(cases)]
 
-    def done(result):
-        results.append(result)
+    def failed(task, error):
+        kw = task.kwargs
+        return {"friction": kw["friction"], "loop": kw["loop"], "start": kw["label"],
+                "completed": False, "failure": f"worker failed: {error}", "iterations": []}
+
+    def report(outcome, done, total):
         if progress is not None:
-            progress(len(results), len(cases), result)
+            progress(done, total, outcome.result if outcome.ok else
+                     failed(outcome.task, outcome.error))
 
-    kwargs = dict(iterations=iterations, fast_approach=fast_approach, save_dir=save_dir)
-    if workers == 1:
-        for mu, loop, label, r, s in cases:
-            done(run_case(mu, loop, r, seed=s, label=label, **kwargs))
-    else:
-        with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(cases)),
-                                                    mp_context=_pool_context()) as pool:
-            futures = {pool.submit(run_case, mu, loop, r, seed=s, label=label, **kwargs):
-                       (mu, loop, label) for mu, loop, label, r, s in cases}
-            for future in concurrent.futures.as_completed(futures):
-                mu, loop, label = futures[future]
-                try:
-                    done(future.result())
-                except Exception as error:  # a worker crashed: report, keep the others
-                    traceback.print_exception(error, file=sys.stderr)
-                    done({"friction": mu, "loop": loop, "start": label, "completed": False,
-                          "failure": f"worker crashed: {error!r}", "iterations": []})
-    order = {(mu, loop, label): i for i, (mu, loop, label, _, _) in enumerate(cases)}
-    return sorted(results, key=lambda r: order.get((r["friction"], r["loop"], r["start"]), 0))
+    outcomes = run_tasks(run_case, tasks, engine=engine, progress=report)
+    return [o.result if o.ok else failed(o.task, o.error) for o in outcomes]
 
 
 def comparison_table(results: list[dict]) -> str:

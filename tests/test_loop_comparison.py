@@ -1,0 +1,50 @@
+"""The loop comparison (issue 14) on the station, run through the shared local engine."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_slide.app.cli import main
+from hardware_sim.pinch.loop_comparison import compare_loops
+from planning.pinch.problems import THESIS_INIT
+
+
+@pytest.mark.slow
+def test_two_workers_run_the_open_and_feedback_first_regrasps_in_case_order():
+    # One first regrasp at the default friction, open loop and with slide feedback, in
+    # two worker processes (the path `drake-slide loop-compare` takes by default).
+    results = compare_loops([0.17], ["open", "feedback"], [("thesis", THESIS_INIT)],
+                            iterations=1, workers=2)
+    assert [(r["friction"], r["loop"], r["start"]) for r in results] == [
+        (0.17, "open", "thesis"), (0.17, "feedback", "thesis")]
+    open_loop, feedback = results
+    for case in results:
+        assert case["completed"], case.get("failure")
+        assert len(case["iterations"]) == 1
+        assert np.all(np.isfinite(case["iterations"][0]["error_after_mm_mm_deg"]))
+    assert open_loop["iterations"][0]["feedback"] is None
+    ticks = feedback["iterations"][0]["feedback"]
+    assert ticks["ticks_active"] > 50  # the slide window at 500 Hz, closed loop
+    assert ticks["ticks_stale"] <= 0.05 * ticks["ticks_active"]
+
+    def size(case):
+        e = case["iterations"][0]["error_after_mm_mm_deg"]
+        return math.hypot(e[0], e[1])
+
+    # Measured (README, issue 14): the feedback removes most of the open loop's
+    # undershoot at 0.17 (4.8 mm -> 1.2 mm).
+    assert size(feedback) < 0.6 * size(open_loop)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--loops", "open,closed"], "--loops = 'open,closed'"),
+    (["--frictions", "0.17,abc"], "--frictions = '0.17,abc'"),
+    (["--workers", "0"], "--workers = 0"),
+    (["--iterations", "0"], "--iterations = 0"),
+])
+def test_bad_input_is_refused_before_any_case_runs(argv, message, tmp_path, capsys):
+    code = main(["loop-compare", "--out", str(tmp_path / "lc"), *argv])
+    assert code != 0
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "lc").exists()
