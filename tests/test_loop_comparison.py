@@ -32,8 +32,8 @@ def test_two_workers_run_the_open_and_feedback_first_regrasps_in_case_order():
         e = case["iterations"][0]["error_after_mm_mm_deg"]
         return math.hypot(e[0], e[1])
 
-    # Measured (README, issue 14): the feedback removes most of the open loop's
-    # undershoot at 0.17 (4.8 mm -> 1.2 mm).
+    # Measured (20 Dec 2026): the feedback removes most of the open loop's undershoot
+    # at 0.17 (|xy| 5.9 mm -> 2.3 mm).
     assert size(feedback) < 0.6 * size(open_loop)
 
 
