@@ -179,3 +179,36 @@ def test_float_kinematics_match_the_arm_model():
         np.testing.assert_allclose(jac, arm.jacobian(q), atol=1e-12, err_msg="Jacobian")
         np.testing.assert_allclose(jac_dot, arm.jacobian_dot(q, qd), atol=1e-12,
                                    err_msg="Jacobian rate")
+
+
+def test_a_new_plan_starts_without_the_old_correction():
+    # The executor starts the next reference from the command in force (the old
+    # reference plus the correction), so the feedback must not add that correction a
+    # second time: counted twice it was a reference step of centimetres at the start of
+    # the next approach (second regrasps with feedback ended 10-16 mm off; measured).
+    system, arm = _system()
+    context = system.CreateDefaultContext()
+    r_est = R_PLAN - np.array([0.0, 0.003, 0.0])
+    x = np.zeros(STATE_SIZE)
+    for k in range(40):  # build a correction during the slide
+        t = SLIDE[0] + 0.01 + k * PERIOD
+        x = system.step(t, x, *_inputs(arm, t, r_est))
+    assert np.linalg.norm(x[FEEDBACK_STATE["dq"]]) > 1e-4
+    context.SetDiscreteState(x)
+    context.SetTime(t)
+    moved = planar_wam_positions(Q146) + system.correction(context)
+    np.testing.assert_allclose(system.correction(context)[list(PLANAR_JOINT_INDICES)],
+                               x[FEEDBACK_STATE["dq"]])
+    t_plan = np.array([0.0, 1.0])
+    system.set_plan(hold_trajectory(moved), r_f_B=hermite(
+        t_plan, np.tile(R_PLAN, (2, 1)), np.zeros((2, 3))), t_plan0=t + 0.5, slide=SLIDE)
+    wam, estimate = _inputs(arm, t, R_PLAN)
+    system.wam_state_input.FixValue(context, wam)
+    system.estimate_input.FixValue(context, estimate)
+    out = system.GetOutputPort("state_desired").Eval(context)
+    np.testing.assert_allclose(out[:7], moved, atol=1e-12,
+                               err_msg="the old correction is added again")
+    np.testing.assert_allclose(system.correction(context), 0.0)
+    x_new = system.step(t + PERIOD, x, wam, estimate)  # first tick of the new plan
+    np.testing.assert_allclose(x_new[FEEDBACK_STATE["dq"]], 0.0, atol=1e-12)
+    assert x_new[FEEDBACK_STATE["max_correction_xy"]] == 0.0  # extremes are per plan

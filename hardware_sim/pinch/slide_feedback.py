@@ -94,12 +94,16 @@ FEEDBACK_STATE = {
     "r_ema": slice(34, 37),  # low-passed r_f^B estimate (time constant 10 ms)
     "r_hold": slice(37, 40),  # r_f^B held in the sticking phases
     "phase": 40,  # 0 before the slide, 1 slide window, 2 after it (r_hold latched)
-    "plan_id": 41,  # the plan the per-plan entries (phase ... delta) belong to
+    "plan_id": 41,  # the plan the per-plan entries (_PER_PLAN) belong to
     "n_hold": 42,  # samples averaged into r_hold before the slide
 }
 _STATE_SIZE = 43
 _HOLD_SAMPLES = 10  # r_hold before the slide: the mean of the first samples
-_PER_PLAN = ("e0", "n0", "fit_num", "fit_den", "delta", "phase", "n_hold", "closed")
+# Reset when a plan starts (set_plan): the fit, the phase, the extremes reported per
+# plan, and the correction itself (the executor moves what is left of it into the new
+# reference, see set_plan).
+_PER_PLAN = ("e0", "n0", "fit_num", "fit_den", "delta", "phase", "n_hold", "closed",
+             "dq", "dqd", "u", "max_error_xy", "max_correction_xy")
 _EMA_TIME = 0.01
 _COUNTERS = ("ticks_active", "ticks_saturated", "ticks_stale", "fallbacks")
 
@@ -199,7 +203,10 @@ class SlideFeedback(LeafSystem):
         the plan's clock starting at ``t_plan0`` on the station clock) during the plan's
         sliding interval ``slide`` = (T1, T1 + T2) [s] (plan clock), widened by the
         configured lead and stop times; ``q_object`` (the plan's object motion) enables
-        the friction-scale feed-forward. With ``hold_in_sticking`` the feedback also holds
+        the friction-scale feed-forward. ``reference`` must start from the command in
+        force (the previous reference plus :meth:`correction`, as the executor builds it):
+        the correction held so far is dropped at the first tick of the new plan, not
+        added a second time. With ``hold_in_sticking`` the feedback also holds
         r_f^B in the sticking phases from the plan's start to ``end`` (plan clock, default
         the slide window's end). ``r_f_B=None``: no feedback (plain reference)."""
         self._set_reference(reference)
@@ -234,28 +241,36 @@ class SlideFeedback(LeafSystem):
         return trajectory.value(min(t, self._t_end))[:, 0]
 
     # ------------------------------------------------------------------ outputs
+    def _current(self, x) -> bool:
+        """True when the state's correction belongs to the loaded plan (False from
+        set_plan until the first tick, which drops the old correction)."""
+        return x[FEEDBACK_STATE["plan_id"]] == self._plan_id
+
     def _state_desired(self, context, output) -> None:
         t = context.get_time()
         x = context.get_discrete_state(self._state).value()
         q = self._ref(self.reference, t)
         v = self._ref(self._reference_dot, t) if t < self._t_end else np.zeros(7)
-        q[self._joints] += x[FEEDBACK_STATE["dq"]]
-        v[self._joints] += x[FEEDBACK_STATE["dqd"]]
+        if self._current(x):
+            q[self._joints] += x[FEEDBACK_STATE["dq"]]
+            v[self._joints] += x[FEEDBACK_STATE["dqd"]]
         output.SetFromVector(np.concatenate([q, v]))
 
     def _acceleration_desired(self, context, output) -> None:
         t = context.get_time()
         x = context.get_discrete_state(self._state).value()
         a = self._ref(self._reference_ddot, t) if t < self._t_end else np.zeros(7)
-        a[self._joints] += x[FEEDBACK_STATE["u"]]
+        if self._current(x):
+            a[self._joints] += x[FEEDBACK_STATE["u"]]
         output.SetFromVector(a)
 
     def correction(self, context) -> np.ndarray:
         """The current joint correction, a 7-vector (zeros off joints 1, 4, 6) [rad], from
-        the root (diagram) context."""
+        the root (diagram) context (zero between set_plan and the first tick)."""
         x = self.GetMyContextFromRoot(context).get_discrete_state(self._state).value()
         out = np.zeros(7)
-        out[self._joints] = x[FEEDBACK_STATE["dq"]]
+        if self._current(x):
+            out[self._joints] = x[FEEDBACK_STATE["dq"]]
         return out
 
     def counters(self, context) -> dict:
