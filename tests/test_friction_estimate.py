@@ -62,6 +62,21 @@ def test_estimate_recovers_the_simulated_friction_from_noisy_data(true_mu):
 
 
 @pytest.mark.slow
+def test_a_prior_at_which_the_model_loses_the_grasp_is_bracketed_upward():
+    # A fast pulse at true 0.21: replayed at the prior 0.16 the model slides off the
+    # plate, which the data contradict (the world kept the grasp), so mu is above the
+    # prior; stepping it up finds where the model keeps the grasp and the fit goes on.
+    observation, _ = _observation(0.21, peak_speed=1.2, seed=21)
+    plain = estimate_friction(observation, params=PinchGraspParams(),
+                              config=FrictionEstimatorConfig(bracket_steps=0))
+    assert not plain.identifiable and "lost the grasp" in plain.reason
+    estimate = estimate_friction(observation, params=PinchGraspParams())
+    assert estimate.identifiable, estimate.reason
+    assert estimate.mu == pytest.approx(0.21, rel=0.03), estimate.summary()
+    assert estimate.replays[0][2] is None  # the prior's replay lost the grasp
+
+
+@pytest.mark.slow
 def test_sticking_only_data_are_reported_not_identifiable():
     # 0.1 m/s in 40 ms: peak 4.7 m/s^2, a third of the sticking limit: no slip at all.
     observation, final = _observation(0.17, peak_speed=0.1, seed=3)

@@ -138,6 +138,10 @@ class FrictionEstimatorConfig:
     # Stop when the Gauss-Newton step is below this (relative), or after max_replays.
     tolerance: float = 2e-3
     max_replays: int = 5
+    # When the model loses the grasp at the prior, mu is stepped up by this factor up to
+    # this many times before giving up (these replays come on top of max_replays).
+    bracket_factor: float = 1.15
+    bracket_steps: int = 4
     # Shortest observed slide that can determine mu: position [m] or angle [rad].
     min_slide: tuple = (1.5e-3, math.radians(1.0))
     # An estimate with sigma_mu / mu above this is not identifiable [-].
@@ -168,6 +172,10 @@ class FrictionEstimatorConfig:
         check_positive("max_relative_sigma", self.max_relative_sigma)
         if self.max_replays < 2:
             raise ValueError(f"max_replays = {self.max_replays} breaks 'max_replays >= 2'")
+        if not self.bracket_factor > 1.0:
+            raise ValueError(f"bracket_factor = {self.bracket_factor} breaks '> 1'")
+        if isinstance(self.bracket_steps, bool) or not 0 <= self.bracket_steps <= 10:
+            raise ValueError(f"bracket_steps = {self.bracket_steps} breaks '0 <= steps <= 10'")
 
 
 @dataclasses.dataclass
@@ -320,8 +328,19 @@ def estimate_friction(observation: SlideObservation, *, params: PinchGraspParams
     lo, hi = config.mu_bounds
     mu0 = min(max(prior, lo), hi)
     f0, slid0 = replay(mu0)
+    # The model losing the grasp on the executed hand motion means it slides much
+    # farther than what was observed (the physics kept the grasp): mu is above the
+    # prior. Step up until the model keeps it (with slide feedback the executed motion
+    # is more aggressive than the plan, and a prior below the truth often loses it).
+    bracket = 0
+    while f0 is None and bracket < config.bracket_steps and mu0 < hi:
+        bracket += 1
+        mu0 = min(mu0 * config.bracket_factor, hi)
+        f0, slid0 = replay(mu0)
     if f0 is None:
-        return result(False, f"the model lost the grasp at the prior mu = {mu0:g}")
+        tried = f"the prior mu = {prior:g}" + (f" up to {mu0:.3g}" if bracket else "")
+        return result(False, f"the model lost the grasp from {tried}")
+    budget = config.max_replays + bracket
     if not slid0 and moved < 3 * config.min_slide[0]:
         return result(False, "sticking throughout: the model at the prior does not slip "
                              "and the observed slide is small; nothing determines mu")
@@ -340,7 +359,7 @@ def estimate_friction(observation: SlideObservation, *, params: PinchGraspParams
     mu_best, f_best = (mu_a, f_a)
     jac = None
     at_bound = False
-    while len(replays) < config.max_replays:
+    while len(replays) < budget:
         jac = (cost_terms(f_b) - cost_terms(f_a)) / (mu_b - mu_a)
         info = float(jac @ jac)
         res_a, res_b = cost_terms(f_a), cost_terms(f_b)
@@ -354,7 +373,7 @@ def estimate_friction(observation: SlideObservation, *, params: PinchGraspParams
         if abs(mu_new - mu_best) < config.tolerance * mu_best:
             break
         f_new, _ = replay(mu_new)
-        while f_new is None and len(replays) < config.max_replays:
+        while f_new is None and len(replays) < budget:
             # The model lost the grasp there (far overshoot): backtrack halfway.
             mu_new = 0.5 * (mu_new + mu_best)
             f_new, _ = replay(mu_new)
