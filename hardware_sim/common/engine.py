@@ -264,9 +264,21 @@ def _connect(engine: Engine):
     # worker-saturation 1.0: a worker holds only the task it runs (Dask's default 1.1
     # rounds up to two per single-threaded worker, so at the end of a sweep one worker
     # could sit idle while the other still had a task queued).
+    # Quieter housekeeping (monitoring only: event-loop health ticks 20 ms -> 1 s,
+    # system monitor 0.5 -> 5 s, memory monitor 0.1 -> 5 s) and glibc's own malloc trim
+    # instead of the nanny's MALLOC_TRIM_THRESHOLD_=65536. On 2 cores shared by the
+    # scheduler, 2 nannies and 2 workers, the bench tasks' 2-worker speed-up was 1.84-1.87x
+    # in 4 of 4 alternating pairs with these against 1.62-1.87x with the defaults (20 Dec
+    # 2026, same script); the bench entry itself still varies 1.5-1.85x per pair
+    # (``drake-slide bench --only engine.dask_scaling``), so the gain is within the noise.
     with dask.config.set({"distributed.scheduler.allowed-failures": 0,
                           "distributed.scheduler.worker-saturation": 1.0,
-                          "distributed.worker.profile.enabled": False}):
+                          "distributed.worker.profile.enabled": False,
+                          "distributed.admin.tick.interval": "1s",
+                          "distributed.admin.system-monitor.interval": "5s",
+                          "distributed.worker.memory.monitor-interval": "5s",
+                          "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_":
+                              None}):
         cluster = distributed.LocalCluster(
             n_workers=engine.workers, threads_per_worker=1, processes=True,
             dashboard_address=":0", silence_logs=logging.ERROR)
