@@ -23,6 +23,7 @@ from __future__ import annotations
 import bisect
 import dataclasses
 import enum
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -43,6 +44,14 @@ _BREAK_STICK_FACTOR = 10.0
 # A stop event this close before a break [s] is taken at the break (the event locates
 # the stop to ~stop_speed / a ~ 1e-8 s).
 _BREAK_SNAP = 1e-6
+# A slip that "continues (reversal)" at a stop, again and again at the same instant
+# (the restarted slide's speed starts below stop_speed, so the stop event fires at once):
+# after this many restarts within _ZENO_DT the next restart holds its direction until
+# the relative speed reaches _BREAK_STICK_FACTOR * stop_speed. Without it the exact model
+# could repeat the restart thousands of times to the end of the run (seen with the thesis
+# plan at mu 0.17 on an AVX-512 machine, 20 Dec 2026: the grasp never re-stuck).
+_ZENO_REPEATS = 3
+_ZENO_DT = 1e-9
 
 
 class Mode(enum.IntEnum):
@@ -290,6 +299,8 @@ def simulate_pinch(
     success, reason, failure_time = True, "completed", None
     direction = None
     hold = False
+    hold_speed = onset_hold_speed
+    last_reversal, repeats = -math.inf, 0
     guard = 0
     while t < t_limit - 1e-12:
         guard += 1
@@ -311,7 +322,7 @@ def simulate_pinch(
             qo_s, qod_s, _ = sticking_object_motion(qf_s, qfd_s, qfdd_s, r_B[None])
             state = np.concatenate([qo_s[0], qod_s[0]])
             direction = slip_direction(t_slip, qo_s[0], qod_s[0], r_B)
-            hold = onset_hold_speed > 0.0
+            hold, hold_speed = onset_hold_speed > 0.0, onset_hold_speed
             events.append((float(t_slip), "slip starts"))
             t = float(t_slip)
             mode = Mode.SLIDE
@@ -347,11 +358,11 @@ def simulate_pinch(
         lost_event.terminal = True
         lost_event.direction = -1
 
-        def hold_event(time, y):
+        def hold_event(time, y, hold_speed=hold_speed):
             qf, qfd, _ = hand(np.array([time]))
             r_f = qf[0] - y[:3]
             v = qfd[0] - np.array([y[3] - r_f[1] * y[5], y[4] + r_f[0] * y[5], y[5]])
-            return np.sqrt(v[0] ** 2 + v[1] ** 2 + (ell * v[2]) ** 2) - onset_hold_speed
+            return np.sqrt(v[0] ** 2 + v[1] ** 2 + (ell * v[2]) ** 2) - hold_speed
 
         hold_event.terminal = True
         hold_event.direction = 1
@@ -392,7 +403,12 @@ def simulate_pinch(
                 mode = Mode.STICK
                 continue
             direction = slip_direction(t, state[:3], state[3:], r_B)
-            hold = onset_hold_speed > 0.0
+            repeats = repeats + 1 if t - last_reversal < _ZENO_DT else 0
+            last_reversal = t
+            hold, hold_speed = onset_hold_speed > 0.0, onset_hold_speed
+            if repeats >= _ZENO_REPEATS:
+                hold = True
+                hold_speed = max(onset_hold_speed, _BREAK_STICK_FACTOR * stop_speed)
             events.append((t, "slip continues (reversal)"))
         elif t < t_limit - 1e-12:
             # A break was reached. If the relative velocity has (all but) stopped there,

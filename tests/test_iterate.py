@@ -150,6 +150,10 @@ def test_onset_hold_changes_a_sharp_onset_negligibly():
     exact = simulate_pinch(hand, THESIS_INIT, params, mu=0.17, settle_time=0.5)
     held = simulate_pinch(hand, THESIS_INIT, params, mu=0.17, settle_time=0.5,
                           onset_hold_speed=AnalyticExecutorConfig().onset_hold_speed)
+    # The exact model resolves a stop that restarts at once (a "reversal" repeated at the
+    # same instant) instead of repeating it to the end of the run; on an AVX-512 machine
+    # this plan did that ~thousands of times and never re-stuck (20 Dec 2026).
+    assert len(exact.events) < 50, exact.events[:5]
     err = pose_error(held.final_r_f_B, exact.final_r_f_B)
     np.testing.assert_allclose(err[:2], 0.0, atol=HOLD_ATOL[0], err_msg="x, y [m]")
     np.testing.assert_allclose(err[2], 0.0, atol=HOLD_ATOL[1], err_msg="theta [rad]")

@@ -34,10 +34,17 @@ __all__ = [
 
 
 def number(x: float) -> str:
-    """The shortest decimal that round-trips the double exactly (pi/2 stays pi/2)."""
+    """``x`` to 12 significant digits (1e-12 relative: far below any model tolerance).
+
+    Not the round-trip ``repr``: derived values (an extruded object's centroid and
+    inertia) differ in their last bits between CPUs (numpy's SIMD kernels), and the
+    committed model files must equal the generators' output on every machine (tests).
+    """
+    x = float(x)
     if x == 0:
         return "0"
-    return repr(float(x))
+    text = format(x, ".12g")
+    return "0" if float(text) == 0 else text
 
 
 def vector(*xs) -> str:
