@@ -34,7 +34,7 @@ __all__ = [
 
 
 def number(x: float) -> str:
-    """``x`` to 12 significant digits (1e-12 relative: far below any model tolerance).
+    """``x`` to 13 significant digits (1e-13 relative: far below any model tolerance).
 
     Not the round-trip ``repr``: derived values (an extruded object's centroid and
     inertia) differ in their last bits between CPUs (numpy's SIMD kernels), and the
@@ -43,7 +43,7 @@ def number(x: float) -> str:
     x = float(x)
     if x == 0:
         return "0"
-    text = format(x, ".12g")
+    text = format(x, ".13g")
     return "0" if float(text) == 0 else text
 
 
