@@ -793,29 +793,18 @@ class _Evaluator:
             self.evaluations += 1
         return self._values
 
-    def make(self, name):
-        def constraint(z):
-            if z.dtype == object:
-                zv = ExtractValue(z).ravel()
-                dz = ExtractGradient(z)
-                d = self.values(zv)[name][0]
-                return InitializeAutoDiff(d.val, d.grad @ dz)
-            return self.values(np.asarray(z, dtype=float))[name][0].val
-
-        return constraint
-
-    def make_merged(self):
-        """One constraint of every group's rows, in CONSTRAINT_NAMES order."""
+    def make(self, names):
+        """One constraint of the rows of the groups ``names``, in that order."""
         def constraint(z):
             if z.dtype == object:
                 zv = ExtractValue(z).ravel()
                 dz = ExtractGradient(z)
                 rows = self.values(zv)
-                val = np.concatenate([rows[n][0].val for n in CONSTRAINT_NAMES])
-                grad = np.concatenate([rows[n][0].grad for n in CONSTRAINT_NAMES])
+                val = np.concatenate([rows[n][0].val for n in names])
+                grad = np.concatenate([rows[n][0].grad for n in names])
                 return InitializeAutoDiff(val, grad @ dz)
             rows = self.values(np.asarray(z, dtype=float))
-            return np.concatenate([rows[n][0].val for n in CONSTRAINT_NAMES])
+            return np.concatenate([rows[n][0].val for n in names])
 
         return constraint
 
@@ -870,13 +859,13 @@ def _build_program(problem: RegraspProblem, x0: np.ndarray, robust: bool = False
     if cfg.merged_constraints:
         lower = np.concatenate([rows[n][1] for n in CONSTRAINT_NAMES])
         upper = np.concatenate([rows[n][2] for n in CONSTRAINT_NAMES])
-        binding = prog.AddConstraint(evaluator.make_merged(), lower, upper, xs,
+        binding = prog.AddConstraint(evaluator.make(CONSTRAINT_NAMES), lower, upper, xs,
                                      description="regrasp_rows")
         binding.evaluator().set_description("regrasp_rows")
     else:
         for name in CONSTRAINT_NAMES:
             _, lower, upper = rows[name]
-            binding = prog.AddConstraint(evaluator.make(name), lower, upper, xs,
+            binding = prog.AddConstraint(evaluator.make((name,)), lower, upper, xs,
                                          description=name)
             binding.evaluator().set_description(name)
     prog.AddLinearCost(_objective_weights(problem, robust), 0.0, xs)
