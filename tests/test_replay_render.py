@@ -15,7 +15,9 @@ plate 0.004, palm 0.016, ball 0.013. The thresholds sit between (hand 0.5, plate
 ball 0.04).
 """
 
+import os
 import shutil
+import signal
 import subprocess
 
 import numpy as np
@@ -47,19 +49,44 @@ MAGENTA = (1.0, 0.0, 1.0, 1.0)
 
 
 def _render(html, png, tmp_path) -> np.ndarray:
-    """Render ``html`` in headless Chromium to ``png``; the picture as RGB in [0, 1]."""
-    profile = tmp_path / f"chromium-profile-{png.stem}"
-    command = [
-        CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-        "--no-first-run", "--disable-background-networking", "--disable-component-update",
-        "--disable-sync", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
-        f"--user-data-dir={profile}", "--virtual-time-budget=3000",
-        f"--window-size={WIDTH},{HEIGHT}", "--hide-scrollbars", f"--screenshot={png}",
-        html.resolve().as_uri(),
-    ]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0 and png.exists(), \
-        f"chromium failed (exit {done.returncode}): {done.stderr[-2000:]}"
+    """Render ``html`` in headless Chromium to ``png``; the picture as RGB in [0, 1].
+
+    Chromium 156's headless screenshot with ``--virtual-time-budget`` hangs now and then
+    before it draws (measured on this 2-core machine on the soft-catch page: 4 of 14 runs
+    never wrote the picture in 60 s, the others took 2-5 s; it failed a CI run).
+    ``--run-all-compositor-stages-before-draw`` made 22 of 22 runs finish; as a second
+    guard an attempt that has not finished in 45 s is killed (with its child processes)
+    and run again with a fresh profile, at most three attempts.
+    """
+    failures = []
+    for attempt in range(3):
+        png.unlink(missing_ok=True)
+        profile = tmp_path / f"chromium-profile-{png.stem}-{attempt}"
+        command = [
+            CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+            "--no-first-run", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--use-gl=swiftshader",
+            "--enable-unsafe-swiftshader", "--run-all-compositor-stages-before-draw",
+            f"--user-data-dir={profile}", "--virtual-time-budget=3000",
+            f"--window-size={WIDTH},{HEIGHT}", "--hide-scrollbars", f"--screenshot={png}",
+            html.resolve().as_uri(),
+        ]
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.PIPE, text=True,
+                                   start_new_session=True)
+        try:
+            _, stderr = process.communicate(timeout=45)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.communicate()
+            failures.append(f"attempt {attempt + 1}: no picture after 45 s")
+            continue
+        if process.returncode == 0 and png.exists():
+            break
+        failures.append(f"attempt {attempt + 1}: exit {process.returncode}: "
+                        f"{stderr[-1500:]}")
+    else:
+        pytest.fail("chromium did not render the replay: " + "; ".join(failures))
     image = imread(png)
     assert image.shape[:2] == (HEIGHT, WIDTH), f"screenshot is {image.shape}"
     return image[..., :3].astype(float)
