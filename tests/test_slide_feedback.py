@@ -119,9 +119,21 @@ def test_stale_estimate_falls_back_to_the_open_loop_plan(use_raw_vision):
     expected = -36.0 * dq - 12.0 * dqd
     np.testing.assert_allclose(x[FEEDBACK_STATE["u"]], expected, rtol=1e-9, atol=1e-12,
                                err_msg="stale: decay law, not the PD")
-    # Outside the window nothing is counted and the decay continues.
-    x2 = system.step(SLIDE[1] + 1.0, x, *_inputs(arm, SLIDE[1] + 1.0, r_est))
+    # Outside the window nothing is counted, and the correction is brought to rest where
+    # it is (its rate damped at 2 x 6 /s, its offset kept): returning the hand to the plan
+    # after the slide turned the sticking object with it (issue 14, measured).
+    t_after = SLIDE[1] + 1.0
+    x2 = system.step(t_after, x, *_inputs(arm, t_after, r_est))
     assert x2[FEEDBACK_STATE["ticks_stale"]] == 1 and x2[FEEDBACK_STATE["ticks_active"]] == 5
+    np.testing.assert_allclose(x2[FEEDBACK_STATE["u"]], -12.0 * x[FEEDBACK_STATE["dqd"]],
+                               rtol=1e-9, atol=1e-12, err_msg="after the window: rate only")
+    for k in range(1, 1500):  # 3 s: the rate dies out, the offset stays
+        x2 = system.step(t_after + k * PERIOD, x2,
+                         *_inputs(arm, t_after + k * PERIOD, r_est))
+    assert np.abs(x2[FEEDBACK_STATE["dqd"]]).max() < 1e-9
+    assert np.abs(x2[FEEDBACK_STATE["dq"]]).max() > 1e-6
+    assert np.all(np.abs(x2[FEEDBACK_STATE["dq"]] - x[FEEDBACK_STATE["dq"]])
+                  <= np.abs(x[FEEDBACK_STATE["dqd"]]) / 12.0 + 1e-12)
 
 
 def test_bad_config_is_refused():

@@ -233,8 +233,9 @@ class SlideFeedbackConfig:
     delta_hat q_o_ddot,plan(t), delta_hat fitted online to the object's deviation from
     the plan (Eq. 4.16: while sliding the object's acceleration is the friction's, so a
     friction k times the planner's makes it k q_o_ddot,plan), plus a PD on the r_f^B
-    error; mapped to WAM joints 1, 4, 6 and scaled down to the Table 4.1 limits. Outside
-    the window, or when the estimate is stale, the correction decays back to the plan.
+    error; mapped to WAM joints 1, 4, 6 and scaled down to the Table 4.1 limits. When the
+    estimate is stale inside the window the correction decays back to the plan; after the
+    window it is brought to rest where it is (offset kept).
     """
 
     # Put the feedback system in the station diagram and use it [-].
@@ -257,7 +258,8 @@ class SlideFeedbackConfig:
     # Before the slide, the error's offset is averaged over this long [s].
     lead_time: float = 0.03
     # Natural frequency of the critically damped decay of the correction back to the
-    # plan outside the window (kept low so the grasp keeps sticking) [rad/s].
+    # plan when the estimate is stale (kept low so the grasp keeps sticking); after the
+    # window the correction's rate alone is damped, at twice this [rad/s].
     decay_frequency: float = 6.0
     # An estimate older than this (or flagged stale by the filter) is not used [s].
     max_estimate_age: float = 0.02

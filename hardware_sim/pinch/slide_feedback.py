@@ -27,9 +27,13 @@ The feed-forward acts in [T1, T1 + T2] (the planned slide), the PD until ``stop_
 after it; the sum is mapped to WAM joints 1, 4, 6 by the 3R Jacobian,
 u = J(q)^-1 (dq_f_ddot - Jdot dq_dot), and integrated into a joint correction
 (dq, dq_dot) added to the plan's reference (q_d, v_d, qdd_d) -- the computed-torque
-controller feeds qdd_d forward. Outside the window, and whenever the estimate is stale,
-the correction decays back to the open-loop plan (critically damped at
-``decay_frequency``, gentle enough for the grasp to keep sticking).
+controller feeds qdd_d forward. Whenever the estimate is stale inside the window, the
+correction decays back to the open-loop plan (critically damped at ``decay_frequency``).
+After the window the correction is brought to rest where it is (its rate damped at
+2 ``decay_frequency``, its offset kept; the next plan starts from the command in force):
+returning the hand to the plan after the slide turned the now sticking object with it
+(measured at true mu 0.17 from a seeded start: +22.9 deg after the first regrasp with the
+return, +13.5 deg without; no case of six got worse by more than 0.1 mm / 0.1 deg).
 
 **Limits.** The correction acceleration u is scaled down (its direction kept, so the
 hand correction keeps its task-space direction) until the *total* joint acceleration
@@ -48,9 +52,9 @@ error and the vision transport delay (0.3 ms mean) it compensates. Cost per tick
 ``drake-slide bench --only slide_feedback.tick``.
 
 **Stale estimate.** When the filter flags the estimate stale, or it is older than
-``max_estimate_age``, or not finite, the tick does not use it: the correction decays
-toward the open-loop plan, the tick is counted as stale and ``fallbacks`` counts the
-switches from closed to open loop; the executor reports them.
+``max_estimate_age``, or not finite, the tick does not use it: inside the window the
+correction decays toward the open-loop plan, the tick is counted as stale and
+``fallbacks`` counts the switches from closed to open loop; the executor reports them.
 """
 
 from __future__ import annotations
@@ -428,7 +432,13 @@ class SlideFeedback(LeafSystem):
                 x[FEEDBACK_STATE["ticks_stale"]] += 1
                 if x[FEEDBACK_STATE["closed"]] > 0.5:
                     x[FEEDBACK_STATE["fallbacks"]] += 1
-            u = -self._decay_kp * dq - self._decay_kd * dqd
+            if in_window:
+                # Stale inside the window: fall back to the open-loop plan.
+                u = -self._decay_kp * dq - self._decay_kd * dqd
+            else:
+                # After the window: bring the correction to rest where it is (returning
+                # the hand to the plan would turn the now sticking object with it).
+                u = -self._decay_kd * dqd
         # Table 4.1: total acceleration and (next tick's) total velocity within limits.
         t_next = t + dt
         a_ref = self._ref(self._reference_ddot, t_next)[self._joints] if t_next < self._t_end \
