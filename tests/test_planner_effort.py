@@ -8,7 +8,13 @@ from drake_slide.dual import seed
 from drake_slide.params import ArmLimits, PinchGraspParams
 from drake_slide.pinch import PinchGrasp
 from planning.pinch.arm3r import Arm3R
-from planning.pinch.feasible_problems import _profile, arm_motion
+from planning.pinch.feasible_problems import (
+    FeasibleProblemConfig,
+    _profile,
+    arm_motion,
+    draw_initial_grasp,
+    grasp_allowed,
+)
 from planning.pinch.gauge_batch import GaugeRows
 from planning.pinch.problems import THESIS_GOAL, THESIS_INIT
 from planning.pinch.regrasp_program import (
@@ -144,3 +150,21 @@ def test_generator_hand_motion_maps_back_to_its_joint_trajectory():
     np.testing.assert_allclose(joints.qd, qd / duration, atol=1e-8, err_msg="joint rates")
     np.testing.assert_allclose(joints.qdd, qdd / duration**2, atol=1e-6,
                                err_msg="joint accelerations")
+
+
+def test_generator_draws_only_grasps_the_planner_accepts(thesis_problem):
+    """The generator's initial grasps (and kept goals, same rule) pass RegraspProblem's own
+    grasp checks; a grasp with 10 % of the pad off the plate (one the first 50-problem set
+    on a new machine drew, and the benchmark then refused) is not allowed."""
+    params, cfg = PinchGraspParams(), FeasibleProblemConfig()
+    rng = np.random.default_rng(5)
+    edge = 0
+    for _ in range(3000):
+        r = draw_initial_grasp(rng, params, cfg)
+        assert r is not None
+        thesis_problem._check_grasp("r_init", r)  # raises if refused
+        edge += abs(r[1]) > 0.025
+    assert edge > 50, "the draws do not reach the plate's edge region"
+    assert not grasp_allowed(np.array([0.0037, 0.0278]), params, 1.0)
+    with pytest.raises(ValueError, match="pad off the"):
+        thesis_problem._check_grasp("r_init", np.array([0.0037, 0.0278, 3.0]))

@@ -37,7 +37,12 @@ from pathlib import Path
 import numpy as np
 
 from drake_slide.params import PinchGraspParams
-from drake_slide.pinch import PinchGrasp, gamma_max
+from drake_slide.pinch import (
+    MAX_PAD_AREA_OFF_PLATE,
+    PinchGrasp,
+    gamma_max,
+    pad_area_off_plate,
+)
 from drake_slide.pinch_sim import HandMotion, simulate_pinch
 from drake_slide.planar_dynamics import sticking_object_motion, sticking_wrench
 from planning.pinch.arm3r import Arm3R
@@ -219,6 +224,28 @@ def _simulate(hand, r_init, params, cfg, mu=None):
         return None
 
 
+def grasp_allowed(r, params: PinchGraspParams, g_max: float) -> bool:
+    """True when the planner accepts ``r`` as a grasp (RegraspProblem's checks): the
+    finger within ``g_max`` of the centre of mass and at most MAX_PAD_AREA_OFF_PLATE of
+    the pad off the plate."""
+    return (math.hypot(r[0], r[1]) <= g_max and pad_area_off_plate(
+        float(r[0]), float(r[1]), params.patch_radius, params.object_size)
+        <= MAX_PAD_AREA_OFF_PLATE)
+
+
+def draw_initial_grasp(rng: np.random.Generator, params: PinchGraspParams,
+                       cfg: FeasibleProblemConfig):
+    """A random initial grasp [x, y, theta] the planner accepts (uniform over the
+    allowed part of the plate, angle uniform in ``angle_range_deg``), or None."""
+    g_max = cfg.gamma_fraction * gamma_max(params)
+    lx, ly = 0.5 * params.object_size
+    for _ in range(100):
+        p = rng.uniform([-lx, -ly], [lx, ly])
+        if grasp_allowed(p, params, g_max):
+            return np.array([p[0], p[1], math.radians(rng.uniform(*cfg.angle_range_deg))])
+    return None
+
+
 def draw_feasible_problem(rng: np.random.Generator, *, params: PinchGraspParams,
                           arm: Arm3R, config: FeasibleProblemConfig):
     """One draw: a FeasibleProblem, or None when the draw is rejected (see module doc)."""
@@ -249,14 +276,9 @@ def draw_feasible_problem(rng: np.random.Generator, *, params: PinchGraspParams,
     utilisation = max(vel_ratio / duration, acc_ratio / duration**2)
     # Random initial grasp on the plate.
     g_max = cfg.gamma_fraction * gamma_max(params)
-    lx, ly = 0.5 * params.object_size
-    for _ in range(100):
-        p = rng.uniform([-lx, -ly], [lx, ly])
-        if math.hypot(p[0], p[1]) <= g_max:
-            break
-    else:
+    r_init = draw_initial_grasp(rng, params, cfg)
+    if r_init is None:
         return None
-    r_init = np.array([p[0], p[1], math.radians(rng.uniform(*cfg.angle_range_deg))])
     hand = arm_motion_spline(arm, duration, q0, dq, coeffs, warp)
     if not _one_short_onset(hand, r_init, params, cfg):
         return None
@@ -266,7 +288,7 @@ def draw_feasible_problem(rng: np.random.Generator, *, params: PinchGraspParams,
     slides = sim.slide_intervals()
     if not 1 <= len(slides) <= cfg.max_slides or not _significant(sim.final_r_f_B - r_init, cfg):
         return None
-    if math.hypot(*sim.final_r_f_B[:2]) > g_max:
+    if not grasp_allowed(sim.final_r_f_B, params, g_max):
         return None
     robust = _simulate(hand, r_init, params, cfg, mu=cfg.robust_mu_factor * params.mu)
     if robust is None or not robust.success or not _significant(robust.final_r_f_B - r_init, cfg):
@@ -309,6 +331,11 @@ def feasible_problems(count: int, *, seed: int = 0, params: PinchGraspParams | N
     )
 
 
+# Part of the cache key: bumped when the generator's rules change (2: grasps the planner
+# refuses, pad more than 10 % off the plate, are no longer drawn or kept).
+_GENERATOR_VERSION = 2
+
+
 def _cache_dir() -> Path:
     return Path(os.environ.get("DRAKE_SLIDE_CACHE", Path.home() / ".cache" / "drake_slide"))
 
@@ -318,7 +345,8 @@ def cached_feasible_problems(count: int, *, seed: int = 0, progress=None) -> lis
     repository: ``$DRAKE_SLIDE_CACHE`` or ``~/.cache/drake_slide``) under a key of the
     count, seed and configuration; the problems are regenerated when the key changes."""
     config = FeasibleProblemConfig()
-    key = hashlib.sha256(repr((count, seed, config, PinchGraspParams(), Arm3R())).encode())
+    key = hashlib.sha256(repr((_GENERATOR_VERSION, count, seed, config, PinchGraspParams(),
+                               Arm3R())).encode())
     path = _cache_dir() / f"feasible_problems_{key.hexdigest()[:16]}.json"
     if path.exists():
         rows = json.loads(path.read_text())
