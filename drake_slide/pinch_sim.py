@@ -35,7 +35,8 @@ from drake_slide.params import PinchGraspParams
 from drake_slide.pinch import PinchGrasp
 from drake_slide.planar_dynamics import relative_pose_body, sticking_object_motion, sticking_wrench
 
-__all__ = ["HandMotion", "Mode", "PinchSimResult", "simulate_pinch"]
+__all__ = ["HandMotion", "Mode", "PinchSimResult", "SimulationBudgetExceeded", "budgeted",
+           "simulate_pinch"]
 
 
 # At a break, a relative speed below this multiple of stop_speed counts as stopped (the
@@ -133,6 +134,30 @@ class HandMotion:
         qd = np.where(outside[:, None], 0.0, qd)
         qdd = np.where(outside[:, None], 0.0, qdd)
         return q, qd, qdd
+
+
+class SimulationBudgetExceeded(RuntimeError):
+    """Raised by a :func:`budgeted` hand motion: the simulation needed more hand
+    evaluations than its budget (a stiff slide: Coulomb friction at a tiny relative speed
+    makes the explicit integrator take ~1e-8 s steps)."""
+
+
+def budgeted(hand: HandMotion, budget: int) -> HandMotion:
+    """``hand`` that raises :class:`SimulationBudgetExceeded` after ``budget`` calls of
+    its evaluation (each call evaluates a batch of times), to bound the wall time of a
+    :func:`simulate_pinch` run."""
+    if not budget >= 1:
+        raise ValueError(f"budget = {budget} breaks 'budget >= 1'")
+    calls = [0]
+
+    def evaluate(t):
+        calls[0] += 1
+        if calls[0] > budget:
+            raise SimulationBudgetExceeded(
+                f"the simulation needed more than {budget} hand evaluations (a stiff slide)")
+        return hand.evaluate_inside(t)
+
+    return HandMotion(evaluate, hand.start, hand.end, hand.breaks)
 
 
 @dataclasses.dataclass

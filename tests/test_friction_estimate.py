@@ -105,3 +105,17 @@ def test_params_with_estimate_keeps_the_prior_without_an_estimate():
     assert params_with_estimate(params, None) is params
     changed = dataclasses.replace(params, mu=0.2)
     assert changed.mu == 0.2 and params.mu == 0.16
+
+
+def test_a_replay_over_its_evaluation_budget_is_stopped_and_reported():
+    # The same data fit in a few replays of ~1-3k hand evaluations each; a budget of 200
+    # stops every replay (a stiff slide on the station ran for more than 15 minutes): the
+    # estimate is reported not identifiable, naming the budget, and nothing hangs.
+    observation, _ = _observation(0.19, peak_speed=0.6, seed=19)
+    config = FrictionEstimatorConfig(max_replay_evaluations=200, bracket_steps=1)
+    estimate = estimate_friction(observation, params=PinchGraspParams(), config=config)
+    assert not estimate.identifiable
+    assert "max_replay_evaluations = 200" in estimate.reason, estimate.reason
+    assert all(final is None for _, _, final, _ in estimate.replays)
+    with pytest.raises(ValueError, match="max_replay_evaluations"):
+        FrictionEstimatorConfig(max_replay_evaluations=0)

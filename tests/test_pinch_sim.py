@@ -345,3 +345,32 @@ def test_relative_pose_of_results_is_consistent(regrasp):
     np.testing.assert_allclose(relative_pose_body(result.q_object, result.q_hand),
                                result.r_f_B, atol=1e-15)
     assert np.all(np.diff(result.t) > 0), "samples strictly increasing in time"
+
+
+def test_a_budgeted_hand_stops_a_simulation_that_needs_more_evaluations():
+    from drake_slide.pinch_sim import SimulationBudgetExceeded, budgeted
+    from hardware_sim.pinch.hand_motion import velocity_pulse_hand_motion
+    from planning.pinch.plan import hermite
+
+    pulse = velocity_pulse_hand_motion(start=[0.6, 0.1, 0.3], direction=[0.6, 0.8],
+                                       peak_speed=0.6, rise_time=0.04, fall_time=0.2,
+                                       hold_before=0.05, hold_after=0.05)
+    hand = HandMotion.from_trajectory(hermite(pulse.t, pulse.pose, pulse.velocity))
+    r0 = np.array([-0.004, -0.008, math.pi - 0.1])
+    calls = [0]
+
+    def counted(t):
+        calls[0] += 1
+        return hand.evaluate_inside(t)
+
+    full = simulate_pinch(HandMotion(counted, hand.start, hand.end, hand.breaks), r0,
+                          PinchGraspParams(), settle_time=0.1, onset_hold_speed=1e-4)
+    assert full.success and calls[0] > 100
+    same = simulate_pinch(budgeted(hand, calls[0]), r0, PinchGraspParams(), settle_time=0.1,
+                          onset_hold_speed=1e-4)
+    np.testing.assert_array_equal(same.final_r_f_B, full.final_r_f_B)
+    with pytest.raises(SimulationBudgetExceeded, match=f"more than {calls[0] // 2}"):
+        simulate_pinch(budgeted(hand, calls[0] // 2), r0, PinchGraspParams(),
+                       settle_time=0.1, onset_hold_speed=1e-4)
+    with pytest.raises(ValueError, match="budget"):
+        budgeted(hand, 0)

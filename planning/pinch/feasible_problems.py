@@ -43,7 +43,12 @@ from drake_slide.pinch import (
     gamma_max,
     pad_area_off_plate,
 )
-from drake_slide.pinch_sim import HandMotion, simulate_pinch
+from drake_slide.pinch_sim import (
+    HandMotion,
+    SimulationBudgetExceeded,
+    budgeted,
+    simulate_pinch,
+)
 from drake_slide.planar_dynamics import sticking_object_motion, sticking_wrench
 from planning.pinch.arm3r import Arm3R
 from planning.pinch.plan import hermite
@@ -180,10 +185,6 @@ def _significant(d, cfg: FeasibleProblemConfig) -> bool:
             or abs(math.remainder(float(d[2]), 2 * math.pi)) >= cfg.min_rotation)
 
 
-class _TooSlow(Exception):
-    pass
-
-
 def _one_short_onset(hand: HandMotion, r_init, params, cfg) -> bool:
     """Cheap screen before simulating: with the grasp held at r_init, the wrench sticking
     would need (Eq. 4.13) leaves the grasp limit surface in one interval no longer than
@@ -202,25 +203,12 @@ def _one_short_onset(hand: HandMotion, r_init, params, cfg) -> bool:
     return runs <= cfg.max_over_runs and np.count_nonzero(over) * 2e-3 <= cfg.max_over_time
 
 
-def _budgeted(hand: HandMotion, budget: int) -> HandMotion:
-    """``hand`` that raises _TooSlow after ``budget`` evaluations (a stiff simulation)."""
-    calls = [0]
-
-    def evaluate(t):
-        calls[0] += 1
-        if calls[0] > budget:
-            raise _TooSlow
-        return hand.evaluate_inside(t)
-
-    return HandMotion(evaluate, hand.start, hand.end, hand.breaks)
-
-
 def _simulate(hand, r_init, params, cfg, mu=None):
     try:
-        return simulate_pinch(_budgeted(hand, cfg.max_hand_evaluations), r_init, params,
+        return simulate_pinch(budgeted(hand, cfg.max_hand_evaluations), r_init, params,
                               mu=mu, settle_time=0.5, onset_hold_speed=cfg.onset_hold_speed,
                               rtol=1e-7, atol=1e-10)
-    except _TooSlow:
+    except SimulationBudgetExceeded:
         return None
 
 

@@ -50,7 +50,12 @@ import numpy as np
 
 from drake_slide.checks import as_float_array, check_positive
 from drake_slide.params import PinchGraspParams
-from drake_slide.pinch_sim import HandMotion, simulate_pinch
+from drake_slide.pinch_sim import (
+    HandMotion,
+    SimulationBudgetExceeded,
+    budgeted,
+    simulate_pinch,
+)
 from planning.pinch.executor import ExecutionResult
 from planning.pinch.plan import DynamicRegraspPlan, hermite
 
@@ -156,6 +161,11 @@ class FrictionEstimatorConfig:
     # Integration tolerances of the replays (looser than the planner's validation).
     rtol: float = 1e-7
     atol: float = 1e-10
+    # Largest number of hand evaluations of one replay: a replay that needs more (a stiff
+    # slide at a tiny relative speed; one ran > 15 min at true mu 0.19 with slide
+    # feedback) is stopped and counts as a failed replay, and the reason says so.
+    # Station replays measured: 32k-158k evaluations (0.17, thesis start, both loops).
+    max_replay_evaluations: int = 500000
     # Also fit a scale of the limit surface's moment constant c to the rotation.
     fit_torsion: bool = False
     torsion_bounds: tuple = (0.3, 3.0)
@@ -170,6 +180,9 @@ class FrictionEstimatorConfig:
             raise ValueError(f"mu_bounds = {self.mu_bounds!r} breaks '0 < low < high'")
         check_positive("relative_step", self.relative_step)
         check_positive("max_relative_sigma", self.max_relative_sigma)
+        if isinstance(self.max_replay_evaluations, bool) or self.max_replay_evaluations < 1:
+            raise ValueError(f"max_replay_evaluations = {self.max_replay_evaluations} breaks "
+                             "'max_replay_evaluations >= 1'")
         if self.max_replays < 2:
             raise ValueError(f"max_replays = {self.max_replays} breaks 'max_replays >= 2'")
         if not self.bracket_factor > 1.0:
@@ -292,9 +305,14 @@ def estimate_friction(observation: SlideObservation, *, params: PinchGraspParams
     prior = float(params.mu)
     slide = r_end - r_start
     replays: list = []
+    stiff: list = []  # mu of the replays stopped at max_replay_evaluations
 
     def result(identifiable, reason, mu=math.nan, sigma=math.nan, r_model=None):
         residual = None if r_model is None else r_model - r_end
+        if stiff:
+            reason += (f" ({len(stiff)} replay(s) stopped at max_replay_evaluations = "
+                       f"{config.max_replay_evaluations}, stiff: mu = "
+                       + ", ".join(f"{m:.3g}" for m in stiff) + ")")
         return FrictionEstimate(identifiable, reason, prior, float(mu), float(sigma), r_start,
                                 r_end, end_std, r_model, residual, replays,
                                 time.perf_counter() - wall)
@@ -315,8 +333,14 @@ def estimate_friction(observation: SlideObservation, *, params: PinchGraspParams
     def replay(mu: float, torsion: float = 1.0) -> np.ndarray | None:
         p = params if torsion == 1.0 else dataclasses.replace(
             params, moment_constant=params.moment_constant * torsion)
-        sim = simulate_pinch(hand, r_start, p, mu=mu, settle_time=0.1, rtol=config.rtol,
-                             atol=config.atol, onset_hold_speed=1e-4)
+        try:
+            sim = simulate_pinch(budgeted(hand, config.max_replay_evaluations), r_start, p,
+                                 mu=mu, settle_time=0.1, rtol=config.rtol, atol=config.atol,
+                                 onset_hold_speed=1e-4)
+        except SimulationBudgetExceeded:
+            stiff.append(float(mu))
+            replays.append((float(mu), float(torsion), None, True))
+            return None, True
         final = np.asarray(sim.final_r_f_B, float).copy() if sim.success else None
         if final is not None:
             final[2] = r_end[2] + math.remainder(final[2] - r_end[2], 2 * math.pi)
