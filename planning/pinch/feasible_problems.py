@@ -13,7 +13,10 @@ A draw is kept only when
 
 * the simulation succeeds (the object stays in the pinch, at rest at the end);
 * the regrasp is significant (at least ``min_translation`` or ``min_rotation``);
-* it slides in a single interval (the planner's one sliding phase);
+* it slides in at most ``max_slides`` (3) intervals (the planner plans one sliding
+  phase: a motion that slides more than once proves the regrasp reachable, not that
+  the planner's family contains it; of the default 50, 12 slide once, 31 twice and
+  7 three times, and the planner's three failures are among the latter);
 * at a friction ``robust_mu_factor`` (1.15) times the planning mu the same motion
   still makes a significant regrasp (the motion does not rely on friction being
   exactly as planned).
