@@ -8,7 +8,7 @@ import pytest
 from drake_slide.params import ArmLimits
 from hardware_sim.common.controller import PLANAR_JOINT_INDICES, hold_trajectory
 from hardware_sim.common.models import planar_wam_positions
-from hardware_sim.common.vision import ESTIMATE_LAYOUT
+from hardware_sim.common.vision import ESTIMATE_LAYOUT, ESTIMATE_SIZE
 from hardware_sim.pinch.models import exact_arm3r
 from hardware_sim.pinch.scenario import SlideFeedbackConfig
 from hardware_sim.pinch.slide_feedback import FEEDBACK_STATE, SlideFeedback
@@ -42,7 +42,7 @@ def _inputs(arm, t, r_est, *, stale=False, raw_age=0.001):
     c, s = math.cos(theta_o), math.sin(theta_o)
     p_o = hand[:2] - np.array([c * r_est[0] - s * r_est[1], s * r_est[0] + c * r_est[1]])
     pose = [p_o[0], p_o[1], 0.0, 0.0, 0.0, theta_o]
-    estimate = np.zeros(18)
+    estimate = np.zeros(ESTIMATE_SIZE)
     estimate[ESTIMATE_LAYOUT["t_query"]] = t
     estimate[ESTIMATE_LAYOUT["pose"]] = pose
     estimate[ESTIMATE_LAYOUT["stale"]] = 1.0 if stale else 0.0
@@ -224,3 +224,36 @@ def test_a_new_plan_starts_without_the_old_correction():
     x_new = system.step(t + PERIOD, x, wam, estimate)  # first tick of the new plan
     np.testing.assert_allclose(x_new[FEEDBACK_STATE["dq"]], 0.0, atol=1e-12)
     assert x_new[FEEDBACK_STATE["max_correction_xy"]] == 0.0  # extremes are per plan
+
+
+def test_frame_counter_stamps_raw_samples_at_their_capture_time():
+    # Frames captured at k / 360 s (camera clock 0.7 s behind the host clock) arrive
+    # after a delay of 0.1-3 ms (jitter) or 20 ms (a spike): stamped by arrival minus the
+    # mean delay the stamp is off by up to the jitter; the frame clock fits the offset to
+    # the fastest arrivals and stamps every frame within the smallest delay.
+    system, arm = _system(use_raw_vision=True, vision_stamp="frame_counter")
+    arrival_only, _ = _system(use_raw_vision=True)
+    rng = np.random.default_rng(4)
+    x = np.zeros(STATE_SIZE)
+    rate, offset = 360.0, 0.7
+    errors, errors_arrival = [], []
+    for k in range(400):
+        delay = 20e-3 if k % 97 == 13 else rng.uniform(0.1e-3, 3e-3)
+        capture = k / rate
+        t = capture + offset + delay  # the tick that sees the frame first
+        _, estimate = _inputs(arm, t, R_PLAN)
+        estimate[ESTIMATE_LAYOUT["raw_t_arrival"]] = capture + offset + delay
+        estimate[ESTIMATE_LAYOUT["raw_index"]] = k
+        x = system.step(t, x, np.zeros(14), estimate)
+        if k >= 50:  # after the offset has seen some fast frames
+            errors.append(system._measurement(t, x, estimate, np.zeros(3), np.zeros(3))[0]
+                          - (capture + offset))
+            errors_arrival.append(arrival_only._measurement(
+                t, x, estimate, np.zeros(3), np.zeros(3))[0] - (capture + offset))
+    errors, errors_arrival = np.abs(errors), np.abs(errors_arrival)
+    # The stamp is late by the smallest delay seen so far (>= 0.1 ms here), which falls
+    # toward 0.1 ms as frames come in.
+    assert errors.max() < 0.5e-3 and errors[-1] < 0.12e-3, (errors.max(), errors[-1])
+    assert np.percentile(errors_arrival, 90) > 2e-3 and errors_arrival.max() > 19e-3
+    with pytest.raises(ValueError, match="vision_stamp"):
+        SlideFeedbackConfig(vision_stamp="capture").validate("feedback")

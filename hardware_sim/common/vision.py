@@ -42,6 +42,7 @@ __all__ = [
     "MotionCaptureSensor",
     "TrackedBody",
     "ESTIMATE_LAYOUT",
+    "ESTIMATE_SIZE",
     "add_motion_capture",
     "expected_delay_moments",
     "pose6",
@@ -381,8 +382,11 @@ ESTIMATE_LAYOUT = {
     "raw_t_arrival": 10,  # receive time of the newest received raw sample [s]
     "raw_t_sample": 11,  # its capture time [s] (simulation-only knowledge)
     "raw_pose": slice(12, 18),  # its pose [m, rad]
+    "raw_index": 18,  # its frame number (NatNet sends it; with the frame rate it gives the
+    # capture time up to the camera-to-host clock offset) [-]
 }
-_ESTIMATE_SIZE = 18
+_ESTIMATE_SIZE = 19
+ESTIMATE_SIZE = _ESTIMATE_SIZE  # length of one body's estimate vector
 
 
 def _arrival(frame: MocapFrame) -> float:
@@ -517,7 +521,7 @@ class CafEstimator(LeafSystem):
             vector = state.get_mutable_discrete_state(group)
             if new:
                 newest = new[-1]
-                raw = [newest.t_arrival, newest.t_sample, *newest.rows[i]]
+                raw = [newest.t_arrival, newest.t_sample, *newest.rows[i], float(newest.index)]
             else:
                 raw = None  # unchanged: the newest raw sample stays in the state
             count = len(filt)
@@ -529,8 +533,8 @@ class CafEstimator(LeafSystem):
             else:
                 age = t - filt.newest_time if count else math.inf
                 if raw is None:
-                    raw = vector.value()[10:18].tolist()
-                head = [t, *raw[2:], 1.0, age, count]
+                    raw = vector.value()[10:_ESTIMATE_SIZE].tolist()
+                head = [t, *raw[2:8], 1.0, age, count]
             if raw is None:
                 vector.get_mutable_value()[:10] = head
             else:

@@ -273,12 +273,24 @@ class SlideFeedbackConfig:
     # after the slide window: what the slide reached), so a slip there (the true friction
     # below what the plan's sticking needs) is fought [-].
     hold_in_sticking: bool = False
+    # Time stamp of a raw sample: "arrival" (its arrival minus vision_delay, as on ERIN,
+    # which had no capture time, Sec. 3.2.1) or "frame_counter" (frame number / the
+    # camera rate + the camera-to-host clock offset, fitted as the smallest arrival -
+    # number / rate seen: the delay's jitter no longer shifts the hand pose paired with
+    # the sample) [-].
+    vision_stamp: str = "arrival"
+    # The camera frame rate for "frame_counter" [Hz] (Sec. 3.2: 360 Hz).
+    vision_frame_rate: float = 360.0
 
     def validate(self, path: str) -> None:
         for name in ("natural_frequency", "damping_ratio", "derivative_time_constant",
                      "friction_scale_prior_std", "max_friction_scale_error", "estimate_noise",
                      "angle_length", "decay_frequency", "max_estimate_age"):
             check_positive(f"{path}.{name}", getattr(self, name))
+        if self.vision_stamp not in ("arrival", "frame_counter"):
+            raise ValueError(f"{path}.vision_stamp = {self.vision_stamp!r} breaks 'one of "
+                             "arrival, frame_counter'")
+        check_positive(f"{path}.vision_frame_rate", self.vision_frame_rate)
         check_positive(f"{path}.stop_time", self.stop_time, allow_zero=True)
         check_positive(f"{path}.lead_time", self.lead_time, allow_zero=True)
         check_positive(f"{path}.vision_delay", self.vision_delay, allow_zero=True)

@@ -67,7 +67,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_slide.params import ArmLimits
 from hardware_sim.common.controller import PLANAR_JOINT_INDICES, hold_trajectory
-from hardware_sim.common.vision import ESTIMATE_LAYOUT
+from hardware_sim.common.vision import ESTIMATE_LAYOUT, ESTIMATE_SIZE
 from hardware_sim.pinch.scenario import SlideFeedbackConfig
 from planning.pinch.arm3r import Arm3R
 
@@ -100,8 +100,10 @@ FEEDBACK_STATE = {
     "phase": 40,  # 0 before the slide, 1 slide window, 2 after it (r_hold latched)
     "plan_id": 41,  # the plan the per-plan entries (_PER_PLAN) belong to
     "n_hold": 42,  # samples averaged into r_hold before the slide
+    "clock_offset": 43,  # min over frames of (arrival - frame number / rate) [s]
+    "have_offset": 44,  # 1 once clock_offset holds a frame
 }
-_STATE_SIZE = 43
+_STATE_SIZE = 45
 _HOLD_SAMPLES = 10  # r_hold before the slide: the mean of the first samples
 # Reset when a plan starts (set_plan): the fit, the phase, the extremes reported per
 # plan, and the correction itself (the executor moves what is left of it into the new
@@ -180,7 +182,7 @@ class SlideFeedback(LeafSystem):
         self._prior = (config.estimate_noise / config.friction_scale_prior_std) ** 2
         self._weights = np.array([1.0, 1.0, config.angle_length])
         self.wam_state_input = self.DeclareVectorInputPort("wam_state", 14)
-        self.estimate_input = self.DeclareVectorInputPort("object_estimate", 18)
+        self.estimate_input = self.DeclareVectorInputPort("object_estimate", ESTIMATE_SIZE)
         self._state = self.DeclareDiscreteState(BasicVector(np.zeros(_STATE_SIZE)))
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._tick)
         self.DeclareVectorOutputPort("state_desired", 14, self._state_desired,
@@ -300,7 +302,11 @@ class SlideFeedback(LeafSystem):
         the encoder velocity) or the CAF prediction at its tick (hand at that tick)."""
         cfg = self.config
         if cfg.use_raw_vision:
-            t_meas = float(estimate[ESTIMATE_LAYOUT["raw_t_arrival"]]) - cfg.vision_delay
+            if cfg.vision_stamp == "frame_counter" and x[FEEDBACK_STATE["have_offset"]] > 0.5:
+                t_meas = (float(estimate[ESTIMATE_LAYOUT["raw_index"]]) / cfg.vision_frame_rate
+                          + x[FEEDBACK_STATE["clock_offset"]])
+            else:
+                t_meas = float(estimate[ESTIMATE_LAYOUT["raw_t_arrival"]]) - cfg.vision_delay
             raw = estimate[ESTIMATE_LAYOUT["raw_pose"]]
             pose = np.array([raw[0], raw[1], raw[5]])
             age = t - t_meas
@@ -341,6 +347,19 @@ class SlideFeedback(LeafSystem):
                 x[FEEDBACK_STATE[key]] = 0.0
             x[FEEDBACK_STATE["plan_id"]] = self._plan_id
         dq, dqd = x[FEEDBACK_STATE["dq"]].copy(), x[FEEDBACK_STATE["dqd"]].copy()
+        if cfg.vision_stamp == "frame_counter":
+            # The frame clock: a frame's capture time is frame number / rate + an offset
+            # (camera to host clock), and arrival - number / rate = offset + its delay,
+            # so the smallest seen is offset + the smallest delay (every tick, also
+            # outside the window: the approach supplies thousands of frames).
+            index = float(estimate[ESTIMATE_LAYOUT["raw_index"]])
+            arrival = float(estimate[ESTIMATE_LAYOUT["raw_t_arrival"]])
+            if math.isfinite(index) and math.isfinite(arrival):
+                offset = arrival - index / cfg.vision_frame_rate
+                if x[FEEDBACK_STATE["have_offset"]] < 0.5 or \
+                        offset < x[FEEDBACK_STATE["clock_offset"]]:
+                    x[FEEDBACK_STATE["clock_offset"]] = offset
+                    x[FEEDBACK_STATE["have_offset"]] = 1.0
         in_window = self._r_plan is not None and self._window[0] <= t <= self._window[1]
         usable = False
         if in_window:

@@ -43,7 +43,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from hardware_sim.common.vision import ESTIMATE_LAYOUT, expected_delay_moments
+from hardware_sim.common.vision import ESTIMATE_LAYOUT, ESTIMATE_SIZE, expected_delay_moments
 from hardware_sim.soft_catch.kinematics import (
     EndPointKinematics,
     EndPointTarget,
@@ -283,7 +283,7 @@ class SoftCatchPlanner(LeafSystem):
         # CAF stamps samples with their receive time, so its estimate lags by about this.
         self._latency = expected_delay_moments(scenario.vision)[0] \
             if scenario.catch.compensate_mean_delay else 0.0
-        self.ball_input = self.DeclareVectorInputPort("ball_estimate", 18)
+        self.ball_input = self.DeclareVectorInputPort("ball_estimate", ESTIMATE_SIZE)
         self.wam_state_input = self.DeclareVectorInputPort("wam_state", 14)
         self.reference_input = self.DeclareVectorInputPort("joint_reference", 21)
         self._record_index = self.DeclareAbstractState(AbstractValue.Make(self._new_record()))
