@@ -25,7 +25,7 @@ Exported ports, named ``<model>.<signal>``; the joint reference is set with
 ``wam.torque_commanded``         joint torques held until the next tick [N m] (7)
 ``object.pose_estimated``        CAF estimate [x, y, z, roll, pitch, yaw] [m, rad] (6)
 ``object.pose_measured``         newest raw motion-capture sample received (6)
-``object.estimate``              estimator state, see ``vision.ESTIMATE_LAYOUT`` (18)
+``object.estimate``              estimator state, see ``vision.ESTIMATE_LAYOUT`` (19)
 ``object.stale``                 1 when no sample for ``filter.max_age`` (1)
 ``hand.*``                       the same four for the finger contact frame (pad centre),
                                  with ``filter.estimate_hand``

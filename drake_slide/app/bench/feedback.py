@@ -23,7 +23,7 @@ from drake_slide.app.bench import harness as bench
 def _feedback_system():
     from hardware_sim.common.controller import PLANAR_JOINT_INDICES, hold_trajectory
     from hardware_sim.common.models import planar_wam_positions
-    from hardware_sim.common.vision import ESTIMATE_LAYOUT
+    from hardware_sim.common.vision import ESTIMATE_LAYOUT, ESTIMATE_SIZE
     from hardware_sim.pinch.models import exact_arm3r
     from hardware_sim.pinch.scenario import SlideFeedbackConfig
     from hardware_sim.pinch.slide_feedback import SlideFeedback
@@ -44,7 +44,7 @@ def _feedback_system():
     wam = np.zeros(14)
     wam[list(PLANAR_JOINT_INDICES)] = q146
     hand = np.asarray(arm.forward_kinematics(q146), float)
-    estimate = np.zeros(18)
+    estimate = np.zeros(ESTIMATE_SIZE)
     estimate[ESTIMATE_LAYOUT["pose"]] = [hand[0] + 0.01, hand[1] + 0.02, 0, 0, 0, hand[2] - 3.0]
     estimate[ESTIMATE_LAYOUT["raw_pose"]] = estimate[ESTIMATE_LAYOUT["pose"]]
     estimate[ESTIMATE_LAYOUT["samples"]] = 10
