@@ -142,6 +142,8 @@ OneOfEverything:
     use_raw_vision: false
     vision_delay: 0.5e-3
     hold_in_sticking: true
+    vision_stamp: frame_counter
+    vision_frame_rate: 300.0
   visualization:
     meshcat: false
     replay_html: ""
