@@ -385,8 +385,7 @@ ESTIMATE_LAYOUT = {
     "raw_index": 18,  # its frame number (NatNet sends it; with the frame rate it gives the
     # capture time up to the camera-to-host clock offset) [-]
 }
-_ESTIMATE_SIZE = 19
-ESTIMATE_SIZE = _ESTIMATE_SIZE  # length of one body's estimate vector
+ESTIMATE_SIZE = 19  # length of one body's estimate vector
 
 
 def _arrival(frame: MocapFrame) -> float:
@@ -447,7 +446,7 @@ class CafEstimator(LeafSystem):
         filters = [self._new_filter() for _ in self.body_names]
         self._bank_index = self.DeclareAbstractState(
             AbstractValue.Make(_FilterBank(filters, -1, ())))
-        initial = np.full(_ESTIMATE_SIZE, np.nan)
+        initial = np.full(ESTIMATE_SIZE, np.nan)
         initial[ESTIMATE_LAYOUT["stale"]] = 1.0
         initial[ESTIMATE_LAYOUT["age"]] = math.inf
         initial[ESTIMATE_LAYOUT["samples"]] = 0.0
@@ -533,7 +532,7 @@ class CafEstimator(LeafSystem):
             else:
                 age = t - filt.newest_time if count else math.inf
                 if raw is None:
-                    raw = vector.value()[10:_ESTIMATE_SIZE].tolist()
+                    raw = vector.value()[10:ESTIMATE_SIZE].tolist()
                 head = [t, *raw[2:8], 1.0, age, count]
             if raw is None:
                 vector.get_mutable_value()[:10] = head
