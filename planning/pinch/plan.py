@@ -88,6 +88,9 @@ class DynamicRegraspPlan:
     constraint_residuals: dict = dataclasses.field(default_factory=dict)
     # The 15 design variables [T1, T2, T3, q_o(0), q_o(T1), qdot_o(T1), q_o(T_total)].
     decision_variables: np.ndarray | None = None
+    # Peak offset of the planned sliding path from the straight line, body axes [m]
+    # (PlannerConfig.slide_bulge; zeros for the thesis' straight path).
+    slide_bulge: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
     validation: PlanValidation | None = None
     # Planner effort: constraint evaluations (all solves), starts tried, and wall seconds
     # per stage (guess_scoring, solve_start<k>, robust_solve, validation, refine).
@@ -136,6 +139,7 @@ class DynamicRegraspPlan:
         arrays["solve_time"] = np.array(self.solve_time)
         if self.decision_variables is not None:
             arrays["decision_variables"] = np.asarray(self.decision_variables, float)
+        arrays["slide_bulge"] = np.asarray(self.slide_bulge, float)
         with atomic_path(path, suffix=".npz") as tmp:  # np.savez appends .npz otherwise
             np.savez(tmp, **arrays)
         return path
@@ -263,6 +267,8 @@ def _load_plan(path: Path, data) -> DynamicRegraspPlan:
             _array(path, data, "decision_variables", (15,))
             if "decision_variables" in data.files else None
         ),
+        slide_bulge=(_array(path, data, "slide_bulge", (2,)) if "slide_bulge" in data.files
+                     else np.zeros(2)),
         **trajectories,
     )
 

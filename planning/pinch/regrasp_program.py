@@ -68,6 +68,8 @@ __all__ = [
 ]
 
 SOLVERS = ("snopt", "ipopt", "slsqp")
+# Largest offset of a detoured sliding path from the straight line [m].
+MAX_SLIDE_BULGE = 0.03
 CONSTRAINT_NAMES = (
     "stick_phase1",
     "stick_phase3",
@@ -120,6 +122,17 @@ class PlannerConfig:
     guess_push_slide_times: tuple = (0.04, 0.08)
     # Regrasps smaller than this [m, rad] start from the push candidates first.
     push_first_below: tuple = (3e-3, math.radians(3.0))
+    # Peak offset of the sliding path from the straight r_init -> r_goal line at
+    # mid-slide, body axes [m] (r^B = r_init + sigma delta + 4 sigma (1 - sigma) b).
+    slide_bulge: tuple = (0.0, 0.0)
+    # When the straight path needs more than the limits, up to max_detours detoured paths
+    # of peak offset detour_size [m] are tried (see detour_bulges); 0 disables.
+    detour_size: float = 8e-3
+    max_detours: int = 4
+    # ... only when the straight path's best motion needs at most this times limit_scale
+    # (measured: the detours that reached the three failed feasible problems cut the
+    # utilisation by 1.1-1.9 x; a problem needing 12.6 x is hopeless).
+    detour_below_utilisation: float = 2.5
     # Solve from up to this many best-scored guesses until one is within the limits.
     max_starts: int = 3
     # Relative poses closer than this are "already there" [m, rad].
@@ -168,6 +181,14 @@ class PlannerConfig:
         check_in_range("max_slip_margin", self.max_slip_margin, 0.0, 5.0)
         check_in_range("limit_scale", self.limit_scale, 0.1, 1.0)
         check_in_range("min_phase_time", self.min_phase_time, 0.001, self.max_phase_time)
+        bulge = as_float_array("slide_bulge", self.slide_bulge, (2,))
+        if np.hypot(*bulge) > MAX_SLIDE_BULGE:
+            raise ValueError(f"slide_bulge = {list(self.slide_bulge)} m breaks '|slide_bulge| <= "
+                             f"{MAX_SLIDE_BULGE:g} m' (the object is 0.12 m x 0.09 m)")
+        check_in_range("detour_size", self.detour_size, 0.0, MAX_SLIDE_BULGE)
+        check_in_range("detour_below_utilisation", self.detour_below_utilisation, 0.0)
+        if not isinstance(self.max_detours, int) or not 0 <= self.max_detours <= 8:
+            raise ValueError(f"max_detours = {self.max_detours!r} breaks 'an integer in [0, 8]'")
         for name in ("guess_spin_rates", "guess_slide_times"):
             values = as_float_array(name, getattr(self, name))
             if values.ndim != 1 or values.size == 0:
@@ -306,7 +327,17 @@ class RegraspProblem:
         self.sigma = 3 * tau**2 - 2 * tau**3
         self.sigma_d = 6 * tau - 6 * tau**2
         self.sigma_dd = 6 - 12 * tau
-        self.r_B = self.r_init[None] + self.sigma[:, None] * delta[None]
+        # The sliding path r^B(tau): the straight line plus, when slide_bulge = b != 0, the
+        # detour 4 sigma (1 - sigma) b (peak b at mid-slide, body axes, no rotation part).
+        bulge = np.array([config.slide_bulge[0], config.slide_bulge[1], 0.0])
+        hump = 4.0 * self.sigma * (1.0 - self.sigma)
+        self.r_B = self.r_init[None] + self.sigma[:, None] * delta[None] + hump[:, None] * bulge
+        # d r^B / d tau = sigma_d * path_dir, d2 r^B / d tau2 = sigma_dd * path_dir +
+        # sigma_d^2 * path_dir', with path_dir = delta + 4 (1 - 2 sigma) b.
+        self.path_dir = delta[None] + (4.0 * (1.0 - 2.0 * self.sigma))[:, None] * bulge
+        self.path_dir_d = np.broadcast_to(-8.0 * bulge, (len(tau), 3))
+        if np.any(bulge):
+            self._check_path(bulge)
         self.onset_nodes = np.nonzero(self.tau <= 0.25 + 1e-12)[0]
         self.gls_onset = [self.pinch.grasp_limit_surface(self.r_B[i, :2]) for i in self.onset_nodes]
         # All gauges of one evaluation in one batched Newton solve: rows of phase 1 (the
@@ -315,8 +346,9 @@ class RegraspProblem:
         self.gauge_rows = GaugeRows(
             [self.gls_init, self.gls_goal] + self.gls_onset,
             [0] * n_s + [1] * n_s + list(range(2, 2 + n_on)))
-        direction = np.broadcast_to(delta, (len(tau), 3))
-        f_finger = self.pinch.friction_wrench(self.r_B[:, :2], direction)  # F+ in body axes
+        # The relative velocity's body-axes direction along the path (Gamma is
+        # 0-homogeneous, so the speed sigma_d / T2 does not matter).
+        f_finger = self.pinch.friction_wrench(self.r_B[:, :2], self.path_dir)  # F+, body axes
         x, y = self.r_B[:, 0], self.r_B[:, 1]
         self.w_body = np.stack(
             [f_finger[:, 0], f_finger[:, 1],
@@ -353,6 +385,21 @@ class RegraspProblem:
                 f"beyond twice the joint_velocity limit of the hand's rotation (joints 1 + 4 + "
                 f"6: {self.config.limit_scale:g} x {rate / self.config.limit_scale:g} rad/s)"
             )
+
+    def _check_path(self, bulge):
+        """Refuse a slide_bulge whose detour leaves the allowed grasps (gamma_max, pad on
+        the plate) anywhere along the sliding path (checked on 41 points)."""
+        tau = np.linspace(0.0, 1.0, 41)
+        sigma = 3 * tau**2 - 2 * tau**3
+        path = (self.r_init[None] + sigma[:, None] * self.delta[None]
+                + (4.0 * sigma * (1.0 - sigma))[:, None] * bulge)
+        for r in path:
+            try:
+                self._check_grasp("slide path point", r)
+            except ValueError as err:
+                raise ValueError(
+                    f"slide_bulge = [{bulge[0] * 1e3:.1f} mm, {bulge[1] * 1e3:.1f} mm] takes the "
+                    f"sliding path off the allowed grasps: {err}") from None
 
     def _check_grasp(self, name, r):
         gamma = float(np.hypot(r[0], r[1]))
@@ -411,8 +458,8 @@ class RegraspProblem:
             qo2 = np.column_stack([pos, theta])
             qod2 = np.column_stack([vel, theta_d])
             qodd2 = np.column_stack([acc, theta_dd])
-        r_B_d = self.sigma_d[:, None] * self.delta[None] / 1.0
-        r_B_dd = self.sigma_dd[:, None] * self.delta[None]
+        r_B_d = self.sigma_d[:, None] * self.path_dir
+        r_B_dd = self.sigma_dd[:, None] * self.path_dir + (self.sigma_d**2)[:, None] * self.path_dir_d
         if isinstance(t2, Dual):
             rel_d, rel_dd = _scale_rows(r_B_d, 1.0 / t2), _scale_rows(r_B_dd, 1.0 / (t2 * t2))
         else:
@@ -1089,6 +1136,19 @@ def plan_dynamic_regrasp(
     problem = RegraspProblem(r_init, r_goal, params=params, arm=arm, config=config)
     stats = {"stage_times": {}}
     x, ok, status, evaluations, elapsed = solve_program(problem, stats=stats)
+    straight_util = float(x[15]) if np.isfinite(x[15]) else 0.0
+    if (not _acceptable(problem, x) and config.max_detours > 0
+            and straight_util <= config.detour_below_utilisation * config.limit_scale):
+        # The straight sliding path needs more than the limits, but not hopelessly more:
+        # try detoured paths.
+        detoured = _solve_detoured(problem, stats)
+        elapsed += detoured["seconds"]
+        evaluations += detoured["evaluations"]
+        if detoured["found"] is not None:
+            problem, x, status = detoured["found"]
+            config = problem.config
+        else:
+            stats["detours"] = detoured["report"]
     z = x[:15]
     utilisation = float(x[15])
     res = residuals(problem, z)
@@ -1099,6 +1159,7 @@ def plan_dynamic_regrasp(
         r_init=problem.r_init, r_goal=problem.r_goal, params=params, limits=arm.limits,
         solver=config.solver, solver_status=status, solve_time=elapsed,
         constraint_residuals=res, decision_variables=z,
+        slide_bulge=np.asarray(config.slide_bulge, float),
     )
 
     def record(plan):
@@ -1117,6 +1178,8 @@ def plan_dynamic_regrasp(
             reason += "; binding there: " + ", ".join(binding)
         if stats.get("gave_up"):
             reason += "; " + stats["gave_up"]
+        if stats.get("detours"):
+            reason += "; " + stats["detours"]
         return record(DynamicRegraspPlan(
             success=False, reason=reason, phase_times=np.zeros(3), q_object=None, q_hand=None,
             r_f_B=None, joint_q=None, **base,
@@ -1150,7 +1213,7 @@ def plan_dynamic_regrasp(
             # Constraints hold at the samples but not everywhere: re-solve once with twice
             # the samples, starting from this solution.
             finer = dataclasses.replace(
-                config, n_stick_samples=2 * config.n_stick_samples,
+                problem.config, n_stick_samples=2 * config.n_stick_samples,
                 n_slide_nodes=2 * config.n_slide_nodes,
             )
             t0 = time.perf_counter()
@@ -1165,6 +1228,74 @@ def plan_dynamic_regrasp(
                 validation=plan.validation, **base,
             ))
     return record(plan)
+
+
+def detour_bulges(problem: RegraspProblem) -> list:
+    """The slide_bulge candidates [m] of a problem whose straight sliding path fails.
+
+    The eight compass directions (body axes, 45 deg apart) at ``detour_size``, nearest
+    first to the direction from the straight path's midpoint toward the object's centre
+    of mass (the planner solves the first ``max_detours`` whose paths stay on the allowed
+    grasps). Measured on the three feasible-by-construction
+    problems the straight path cannot reach (8, 16, 24 of the seed-0 set, 1.0-1.7 x the
+    limits), detours of 8 mm within 45-90 deg of that direction reach them within the
+    limits (problem 8 at 45 and 90 deg, 16 at 225 and 270 deg, 24 at 315, 0 and 45 deg;
+    the other directions need 0.9-5.4 x); halving the regrasp into two rest-to-rest
+    regrasps along the line did not (each half of 8 and 16 needs 1.25-1.6 x).
+    """
+    cfg = problem.config
+    if cfg.max_detours <= 0 or cfg.detour_size <= 0:
+        return []
+    mid = problem.r_init[:2] + 0.5 * problem.delta[:2]
+    toward = math.atan2(-mid[1], -mid[0]) if np.hypot(*mid) > 1e-6 else 0.0
+    angles = np.radians(np.arange(0.0, 360.0, 45.0))
+    distance = np.abs(np.remainder(angles - toward + math.pi, 2 * math.pi) - math.pi)
+    chosen = angles[np.argsort(distance, kind="stable")]
+    return [(cfg.detour_size * math.cos(a), cfg.detour_size * math.sin(a)) for a in chosen]
+
+
+def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
+    """Solve the problem again along the detoured sliding paths of :func:`detour_bulges`
+    (one RegraspProblem each, same 15 variables) until one is within the limits.
+
+    Returns {"found": (problem, x, status) or None, "evaluations", "seconds", "report"};
+    the stage times go into stats["stage_times"] as ``detour<k>_<stage>``.
+    """
+    start = time.perf_counter()
+    evaluations = 0
+    tried, off = [], 0
+    k = 0
+    for bulge in detour_bulges(problem):
+        if k == problem.config.max_detours:
+            break
+        label = f"[{bulge[0] * 1e3:.1f}, {bulge[1] * 1e3:.1f}] mm"
+        try:
+            detour = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
+                                    arm=problem.arm,
+                                    config=dataclasses.replace(problem.config, slide_bulge=bulge))
+        except ValueError:
+            off += 1  # the detour leaves the allowed grasps: not a candidate
+            continue
+        k += 1
+        sub = {"stage_times": {}}
+        x, _, status, n, _ = solve_program(detour, stats=sub)
+        evaluations += n
+        stats["evaluations"] = stats.get("evaluations", 0) + n
+        stats["starts_tried"] = stats.get("starts_tried", 0) + sub.get("starts_tried", 0)
+        for key, value in sub["stage_times"].items():
+            stats["stage_times"][f"detour{k}_{key}"] = value
+        if _acceptable(detour, x):
+            status += f"; detoured slide path, slide_bulge {label}"
+            return {"found": (detour, x, status), "evaluations": evaluations,
+                    "seconds": time.perf_counter() - start, "report": ""}
+        util = float(x[15]) if np.all(np.isfinite(x)) else math.inf
+        tried.append(f"{label}: {util:.2f} x")
+    report = ""
+    if tried or off:
+        report = ("detoured slide paths (slide_bulge) tried too: " + (", ".join(tried) or "none")
+                  + (f" ({off} more leave the allowed grasps)" if off else ""))
+    return {"found": None, "evaluations": evaluations,
+            "seconds": time.perf_counter() - start, "report": report}
 
 
 def binding_constraints(problem: RegraspProblem, x: np.ndarray, *, tol: float = 1e-3) -> list:
