@@ -459,7 +459,8 @@ class RegraspProblem:
             qod2 = np.column_stack([vel, theta_d])
             qodd2 = np.column_stack([acc, theta_dd])
         r_B_d = self.sigma_d[:, None] * self.path_dir
-        r_B_dd = self.sigma_dd[:, None] * self.path_dir + (self.sigma_d**2)[:, None] * self.path_dir_d
+        r_B_dd = (self.sigma_dd[:, None] * self.path_dir
+                  + (self.sigma_d**2)[:, None] * self.path_dir_d)
         if isinstance(t2, Dual):
             rel_d, rel_dd = _scale_rows(r_B_d, 1.0 / t2), _scale_rows(r_B_dd, 1.0 / (t2 * t2))
         else:
