@@ -1252,7 +1252,9 @@ def detour_bulges(problem: RegraspProblem) -> list:
     angles = np.radians(np.arange(0.0, 360.0, 45.0))
     distance = np.abs(np.remainder(angles - toward + math.pi, 2 * math.pi) - math.pi)
     chosen = angles[np.argsort(distance, kind="stable")]
-    return [(cfg.detour_size * math.cos(a), cfg.detour_size * math.sin(a)) for a in chosen]
+    # Rounded so that the axis directions have exact zeros (no -0.0 in reports).
+    return [(round(cfg.detour_size * math.cos(a), 12) + 0.0,
+             round(cfg.detour_size * math.sin(a), 12) + 0.0) for a in chosen]
 
 
 def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
@@ -1329,8 +1331,8 @@ def _refined(problem, config, z, elapsed, knot_dt, base, first_validation, stats
             z = xr[:15]
             res = residuals(finer, z)
             res["utilisation"], res["slip_margin"] = float(xr[15]), float(xr[16])
-    base = dict(base, solver_status=status + " (refined)", solve_time=elapsed,
-                constraint_residuals=res, decision_variables=z)
+    base = dict(base, solver_status=base["solver_status"] + "; refined: " + status,
+                solve_time=elapsed, constraint_residuals=res, decision_variables=z)
     failures = [k for k, v in res.items()
                 if k not in ("utilisation", "slip_margin") and v > config.feasibility_tolerance]
     if not failures:

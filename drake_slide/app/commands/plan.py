@@ -113,6 +113,8 @@ def plan_summary(plan, *, config, wall_time: float) -> dict:
         "utilisation_limit": float(config.limit_scale),
         # The slide still starts with friction up to this fraction above the planner's.
         "slip_margin": None if slip_margin is None else float(slip_margin),
+        # Peak offset of the sliding path from the straight line (0, 0 unless detoured).
+        "slide_bulge_mm": [float(v) * 1e3 for v in plan.slide_bulge],
         "residuals": {k: float(v) for k, v in res.items()},
         "failed_constraints": failed,
         "validated": plan.validation is not None,
@@ -190,6 +192,10 @@ def _report(summary: dict) -> None:
     if summary.get("slip_margin") is not None:
         print(f"slip margin: the slide starts with friction up to "
               f"{100 * summary['slip_margin']:.0f} % above the planned mu")
+    bulge = summary["slide_bulge_mm"]
+    if any(bulge):
+        print(f"sliding path: detoured, [{bulge[0]:.1f} mm, {bulge[1]:.1f} mm] off the straight "
+              "line at mid-slide (the straight path needs more than the rate limits)")
     if summary["success"]:
         t1, t2, t3 = summary["phase_times_s"]
         h1, h2, h3 = summary["thesis_phase_times_s"]
