@@ -36,6 +36,10 @@ class BenchResult:
     limit: float | None
     repeats: int
     extra: dict = dataclasses.field(default_factory=dict)
+    # The statistic the limit applies to: "median", or e.g. "p95" with its value in
+    # limit_value (a target on the tail, like the planner's replans p95 <= 2 s).
+    limit_statistic: str = "median"
+    limit_value: float | None = None
 
     @property
     def ratio(self) -> float:
@@ -44,7 +48,10 @@ class BenchResult:
 
     @property
     def passed(self) -> bool | None:
-        return None if self.limit is None else bool(self.median <= self.limit)
+        if self.limit is None:
+            return None
+        value = self.median if self.limit_statistic == "median" else self.limit_value
+        return value is not None and bool(value <= self.limit)
 
     def to_dict(self) -> dict:
         out = dataclasses.asdict(self)
@@ -160,7 +167,8 @@ def format_table(results: list[BenchResult]) -> str:
     lines.append("-" * len(header))
     for r in results:
         spread = f"[{r.p25:.3g}, {r.p75:.3g}]"
-        target = "-" if r.limit is None else f"<= {r.limit:g} {r.unit}"
+        stat = "" if r.limit_statistic == "median" else r.limit_statistic + " "
+        target = "-" if r.limit is None else f"{stat}<= {r.limit:g} {r.unit}"
         ok = "-" if r.passed is None else ("yes" if r.passed else "NO")
         lines.append(
             f"{r.name:<30} {r.median:>9.3g} {r.unit:<2} {spread:>22} "

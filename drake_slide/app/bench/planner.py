@@ -84,7 +84,8 @@ def _effort(runs) -> dict:
     }
 
 
-def _result(*, name, description, ours, theirs, repeats, extra, limit) -> bench.BenchResult:
+def _result(*, name, description, ours, theirs, repeats, extra, limit,
+            limit_on_p95: bool = False) -> bench.BenchResult:
     median, p25, p75 = _percentiles(ours)
     b_median, b_p25, b_p75 = _percentiles(theirs)
     return bench.BenchResult(
@@ -92,6 +93,8 @@ def _result(*, name, description, ours, theirs, repeats, extra, limit) -> bench.
         baseline_name="same program, scipy.optimize.minimize(method='SLSQP')",
         baseline_median=b_median, baseline_p25=b_p25, baseline_p75=b_p75,
         limit=limit, repeats=repeats, extra=extra,
+        limit_statistic="p95" if limit_on_p95 else "median",
+        limit_value=_p95(ours) if limit_on_p95 else None,
     )
 
 
@@ -242,5 +245,5 @@ def bench_replans(quick: bool) -> bench.BenchResult:
         name="planner.replans",
         description=f"plan {len(problems)} small corrections (solve_time)",
         ours=times["snopt"], theirs=times["slsqp"], repeats=1, extra=extra,
-        limit=DECISION_P95_TARGET,
+        limit=DECISION_P95_TARGET, limit_on_p95=True,
     )
