@@ -131,8 +131,9 @@ class PlannerConfig:
     max_detours: int = 4
     # ... only when the straight path's best motion needs at most this times limit_scale
     # (measured: the detours that reached the three failed feasible problems cut the
-    # utilisation by 1.1-1.9 x; a problem needing 12.6 x is hopeless).
-    detour_below_utilisation: float = 2.5
+    # utilisation by 1.1-1.9 x, the best detour of random problem 14 by 2.8 x, from 2.51
+    # to 0.91 x Table 4.1; a problem needing 12.6 x is hopeless).
+    detour_below_utilisation: float = 4.0
     # Solve from up to this many best-scored guesses until one is within the limits.
     max_starts: int = 3
     # Relative poses closer than this are "already there" [m, rad].
