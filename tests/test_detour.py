@@ -113,3 +113,17 @@ def test_a_detour_off_the_plate_is_refused_before_any_solve():
                                          r"path off the allowed grasps"):
         RegraspProblem(THESIS_INIT, THESIS_GOAL, params=PinchGraspParams(), arm=Arm3R(),
                        config=PlannerConfig(slide_bulge=(0.0, -0.025)))
+
+
+def test_a_refine_that_fails_from_the_coarse_plan_solves_afresh():
+    # random_problems(20, seed=0)[9]: the straight path needs more than the limits; the
+    # first detour's plan breaks the joint-1 acceleration limit between the samples, and
+    # so does its refinement started from it; the finer program solved from the
+    # heuristic guesses gives a valid plan (measured: 478 evaluations).
+    r_init = np.array([1.107441700970e-02, 1.267716123786e-03, 3.009116491434e+00])
+    plan = plan_dynamic_regrasp(r_init, THESIS_GOAL)
+    assert plan.success, plan.reason
+    assert plan.validation.valid, plan.validation.failures
+    assert "refined afresh" in plan.reason
+    assert "refined from the coarse plan" in plan.solver_status
+    assert any(k.startswith("refine_afresh_") for k in plan.stage_times)

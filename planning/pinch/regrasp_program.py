@@ -1281,13 +1281,8 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
             off += 1  # the detour leaves the allowed grasps: not a candidate
             continue
         k += 1
-        sub = {"stage_times": {}}
-        x, _, status, n, _ = solve_program(detour, stats=sub)
+        x, _, status, n, _ = _solve_into(detour, stats, f"detour{k}_")
         evaluations += n
-        stats["evaluations"] = stats.get("evaluations", 0) + n
-        stats["starts_tried"] = stats.get("starts_tried", 0) + sub.get("starts_tried", 0)
-        for key, value in sub["stage_times"].items():
-            stats["stage_times"][f"detour{k}_{key}"] = value
         if _acceptable(detour, x):
             status += f"; detoured slide path, slide_bulge {label}"
             return {"found": (detour, x, status), "evaluations": evaluations,
@@ -1302,6 +1297,18 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
             "seconds": time.perf_counter() - start, "report": report}
 
 
+def _solve_into(problem: RegraspProblem, stats: dict, prefix: str, guess=None):
+    """:func:`solve_program` whose effort adds to ``stats`` (evaluations, starts) and
+    whose stage times go in as ``<prefix><stage>`` beside the earlier ones."""
+    sub = {"stage_times": {}}
+    out = solve_program(problem, guess=guess, stats=sub)
+    stats["evaluations"] = stats.get("evaluations", 0) + sub.get("evaluations", 0)
+    stats["starts_tried"] = stats.get("starts_tried", 0) + sub.get("starts_tried", 0)
+    for key, value in sub["stage_times"].items():
+        stats["stage_times"][prefix + key] = value
+    return out
+
+
 def binding_constraints(problem: RegraspProblem, x: np.ndarray, *, tol: float = 1e-3) -> list:
     """Names of the constraints active or violated at x = [z, s(, m)] (margin <= tol in
     constraint units, rate limits at the utilisation s found): what limits the plan."""
@@ -1312,37 +1319,50 @@ def binding_constraints(problem: RegraspProblem, x: np.ndarray, *, tol: float = 
 
 
 def _refined(problem, config, z, elapsed, knot_dt, base, first_validation, stats):
+    """Re-solve with the finer samples of ``config``: from the coarse solution z first,
+    then, when that gives no valid plan, afresh from the heuristic guesses (random
+    problem 9, a detoured slide: refined from z its joint-1 acceleration still broke the
+    limit between the samples; afresh the finer program found a valid plan in 478
+    evaluations). Returns the valid plan, or a failure with the last validation."""
     from planning.pinch.validation import validate_plan
 
     finer = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
                            arm=problem.arm, config=config)
-    x, ok, status, evaluations, more = solve_program(finer, guess=z, stats=stats)
-    elapsed += more
-    z = x[:15]
-    res = residuals(finer, z)
-    res["utilisation"] = float(x[15])
-    res["slip_margin"] = config.slip_margin
-    feasible = all(v <= config.feasibility_tolerance for k, v in res.items()
-                   if k not in ("utilisation", "slip_margin"))
-    if feasible:
-        xr, _, evaluations_r, more = robustify(finer, x)
-        stats["evaluations"] += evaluations_r
+    status_so_far = base["solver_status"]
+    for attempt in ("from the coarse plan", "afresh"):
+        if attempt == "afresh":
+            x, ok, status, evaluations, more = _solve_into(finer, stats, "refine_afresh_")
+        else:
+            x, ok, status, evaluations, more = solve_program(finer, guess=z, stats=stats)
         elapsed += more
-        if xr is not None:
-            z = xr[:15]
-            res = residuals(finer, z)
-            res["utilisation"], res["slip_margin"] = float(xr[15]), float(xr[16])
-    base = dict(base, solver_status=base["solver_status"] + "; refined: " + status,
-                solve_time=elapsed, constraint_residuals=res, decision_variables=z)
-    failures = [k for k, v in res.items()
-                if k not in ("utilisation", "slip_margin") and v > config.feasibility_tolerance]
-    if not failures:
-        plan = build_plan(finer, z, knot_dt=knot_dt, **base)
+        zr = x[:15]
+        res = residuals(finer, zr)
+        res["utilisation"] = float(x[15])
+        res["slip_margin"] = config.slip_margin
+        feasible = all(v <= config.feasibility_tolerance for k, v in res.items()
+                       if k not in ("utilisation", "slip_margin"))
+        if feasible:
+            xr, _, evaluations_r, more = robustify(finer, x)
+            stats["evaluations"] += evaluations_r
+            elapsed += more
+            if xr is not None:
+                zr = xr[:15]
+                res = residuals(finer, zr)
+                res["utilisation"], res["slip_margin"] = float(xr[15]), float(xr[16])
+        status_so_far += f"; refined {attempt}: " + status
+        base = dict(base, solver_status=status_so_far, solve_time=elapsed,
+                    constraint_residuals=res, decision_variables=zr)
+        failures = [k for k, v in res.items()
+                    if k not in ("utilisation", "slip_margin") and v > config.feasibility_tolerance]
+        if failures:
+            continue
+        plan = build_plan(finer, zr, knot_dt=knot_dt, **base)
         plan.validation = validate_plan(
             plan, joint_margins=exact_joint_margins(finer, plan.decision_variables))
         if plan.validation.valid:
-            plan.reason = (f"solved by {config.solver} in {elapsed:.3f} s, refined to "
-                           f"{config.n_stick_samples}/{config.n_slide_nodes} samples")
+            plan.reason = (f"solved by {config.solver} in {elapsed:.3f} s, refined "
+                           f"{attempt} to {config.n_stick_samples}/{config.n_slide_nodes} "
+                           "samples")
             return plan
         first_validation = plan.validation
     return DynamicRegraspPlan(
