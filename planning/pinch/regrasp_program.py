@@ -9,9 +9,12 @@ The motion has three phases:
    and qdot_o(T1) at its ends; the finger moves rigidly with the object at r_init.
 2. **Sliding**, t in [T1, T1 + T2]: r_f^B(t) is the cubic from r_init to r_goal with zero
    relative velocity at both ends, r^B = r_init + (r_goal - r_init) sigma(tau),
-   sigma = 3 tau^2 - 2 tau^3. The hand motion follows from integrating the inverse
+   sigma = 3 tau^2 - 2 tau^3 (the thesis' straight path), or, when that needs more than
+   the limits, a detoured path r^B + 4 sigma (1 - sigma) b bowed by ``slide_bulge`` b at
+   mid-slide (:func:`detour_bulges`). The hand motion follows from integrating the inverse
    dynamics (Sec. 4.4.2) from the hand state at T1. Because Gamma is 0-homogeneous and
-   the relative velocity keeps the body-frame direction r_goal - r_init, the frictional
+   the relative velocity's body-frame direction (r_goal - r_init, plus 4 (1 - 2 sigma) b
+   on a detour) depends on tau alone, the frictional
    wrench *in body axes* is a known function of tau alone; the object's angle and
    position then follow by quadrature (Chebyshev spectral integration), which makes the
    integration exact to ~1e-12 and cheap to differentiate.
