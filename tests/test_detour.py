@@ -127,3 +127,15 @@ def test_a_refine_that_fails_from_the_coarse_plan_solves_afresh():
     assert "refined afresh" in plan.reason
     assert "refined from the coarse plan" in plan.solver_status
     assert any(k.startswith("refine_afresh_") for k in plan.stage_times)
+
+
+def test_a_detour_that_would_stop_the_relative_motion_is_refused():
+    # A pure 4 mm translation bowed 8 mm along itself: path_dir = delta + 4 (1 - 2 sigma) b
+    # passes through zero mid-slide (the contact would stick again there).
+    with pytest.raises(ValueError, match=r"slide_bulge = \[8.0 mm, 0.0 mm\] nearly stops "
+                                         r"the relative motion"):
+        RegraspProblem([-0.01, 0.0, math.pi], [-0.006, 0.0, math.pi], params=PinchGraspParams(),
+                       arm=Arm3R(), config=PlannerConfig(slide_bulge=(0.008, 0.0)))
+    # Across the translation it never slows below the straight path's speed.
+    RegraspProblem([-0.01, 0.0, math.pi], [-0.006, 0.0, math.pi], params=PinchGraspParams(),
+                   arm=Arm3R(), config=PlannerConfig(slide_bulge=(0.0, 0.008)))

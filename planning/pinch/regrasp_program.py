@@ -71,8 +71,10 @@ __all__ = [
 ]
 
 SOLVERS = ("snopt", "ipopt", "slsqp")
-# Largest offset of a detoured sliding path from the straight line [m].
+# Largest offset of a detoured sliding path from the straight line [m], and the least
+# relative speed along it, as a fraction of the straight path's (see _check_path).
 MAX_SLIDE_BULGE = 0.03
+MIN_PATH_SPEED_FRACTION = 0.1
 CONSTRAINT_NAMES = (
     "stick_phase1",
     "stick_phase3",
@@ -392,11 +394,30 @@ class RegraspProblem:
 
     def _check_path(self, bulge):
         """Refuse a slide_bulge whose detour leaves the allowed grasps (gamma_max, pad on
-        the plate) anywhere along the sliding path (checked on 41 points)."""
+        the plate) anywhere along the sliding path, or nearly stops the relative motion
+        inside the slide (checked on 41 points).
+
+        The relative twist's direction is delta + 4 (1 - 2 sigma) b; a bulge along a
+        rotation-free delta can cancel it mid-slide, where the contact would stick
+        again. Its size is measured with the angle scaled by the pad radius (the
+        speed of the pad's rim); below MIN_PATH_SPEED_FRACTION of delta's it is refused.
+        """
         tau = np.linspace(0.0, 1.0, 41)
         sigma = 3 * tau**2 - 2 * tau**3
         path = (self.r_init[None] + sigma[:, None] * self.delta[None]
                 + (4.0 * sigma * (1.0 - sigma))[:, None] * bulge)
+        # |delta + 4 u b| (scaled) over u = 1 - 2 sigma in [-1, 1]: least at u* (closed form).
+        scale = np.array([1.0, 1.0, self.params.patch_radius])
+        d, b = self.delta * scale, bulge * scale
+        u = float(np.clip(-(d @ b) / (4.0 * (b @ b)), -1.0, 1.0))
+        fraction = float(np.linalg.norm(d + 4.0 * u * b) / np.linalg.norm(d))
+        if fraction < MIN_PATH_SPEED_FRACTION:
+            sigma_low = 0.5 * (1.0 - u)
+            raise ValueError(
+                f"slide_bulge = [{bulge[0] * 1e3:.1f} mm, {bulge[1] * 1e3:.1f} mm] nearly stops "
+                f"the relative motion at sigma = {sigma_low:.2f} (its direction's size falls "
+                f"to {fraction:.2f} of the straight path's, limit {MIN_PATH_SPEED_FRACTION:g}): "
+                "the contact would stick mid-slide")
         for r in path:
             try:
                 self._check_grasp("slide path point", r)
