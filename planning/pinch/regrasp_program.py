@@ -107,6 +107,12 @@ class PlannerConfig:
     # Major-iteration budget of that robust solve (its result is kept only if feasible
     # and better, so it need not converge tightly).
     robust_max_iterations: int = 60
+    # When that solve stops (iteration limit) at a point slightly outside the constraints
+    # with a larger margin m_r, a restoration solve of at most this many major iterations
+    # from there, with m capped at slip_margin + robust_restore_fraction (m_r -
+    # slip_margin), recovers a feasible robust plan (0 disables; see robustify).
+    robust_restore_iterations: int = 40
+    robust_restore_fraction: float = 0.8
     # Fraction of the Table 4.1 velocity/acceleration limits used by the planner.
     limit_scale: float = 0.9
     # Joint position margin kept from the mechanical stops (room for tracking error) [rad].
@@ -185,6 +191,11 @@ class PlannerConfig:
         check_in_range("stick_margin", self.stick_margin, 0.0, 0.9)
         check_in_range("slip_margin", self.slip_margin, 0.0, 5.0)
         check_in_range("max_slip_margin", self.max_slip_margin, 0.0, 5.0)
+        check_in_range("robust_restore_fraction", self.robust_restore_fraction, 0.0, 1.0)
+        for name in ("robust_max_iterations", "robust_restore_iterations"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name} = {value!r} breaks 'an integer >= 0'")
         check_in_range("limit_scale", self.limit_scale, 0.1, 1.0)
         check_in_range("min_phase_time", self.min_phase_time, 0.001, self.max_phase_time)
         bulge = as_float_array("slide_bulge", self.slide_bulge, (2,))
@@ -894,14 +905,17 @@ def _objective_weights(problem: RegraspProblem, robust: bool = False) -> np.ndar
     return c
 
 
-def _variable_bounds(problem: RegraspProblem, robust: bool):
+def _variable_bounds(problem: RegraspProblem, robust: bool, margin_cap: float | None = None):
+    """Bounds of x = [z, s] (first solve) or [z, s, m] (robust solve; m <= margin_cap when
+    given, else max_slip_margin)."""
     cfg = problem.config
     low = np.full(17 if robust else 16, -np.inf)
     high = np.full_like(low, np.inf)
     low[:3], high[:3] = cfg.min_phase_time, cfg.max_phase_time
     if robust:
         low[15], high[15] = 0.0, cfg.limit_scale
-        low[16], high[16] = cfg.slip_margin, cfg.max_slip_margin
+        low[16], high[16] = cfg.slip_margin, (
+            cfg.max_slip_margin if margin_cap is None else margin_cap)
     else:
         low[15] = cfg.utilisation_floor
     return low, high
@@ -914,7 +928,8 @@ def _start(problem: RegraspProblem, guess: np.ndarray) -> np.ndarray:
     return np.concatenate([guess, [s0]])
 
 
-def _build_program(problem: RegraspProblem, x0: np.ndarray, robust: bool = False):
+def _build_program(problem: RegraspProblem, x0: np.ndarray, robust: bool = False,
+                   margin_cap: float | None = None):
     cfg = problem.config
     prog = MathematicalProgram()
     x = prog.NewContinuousVariables(15, "z")
@@ -922,7 +937,7 @@ def _build_program(problem: RegraspProblem, x0: np.ndarray, robust: bool = False
     xs = np.concatenate([x, util])
     if robust:
         xs = np.concatenate([xs, prog.NewContinuousVariables(1, "m")])
-    low, high = _variable_bounds(problem, robust)
+    low, high = _variable_bounds(problem, robust, margin_cap)
     prog.AddBoundingBoxConstraint(low[:3], high[:3], x[:3]).evaluator(
     ).set_description("phase_time_bounds")
     prog.AddBoundingBoxConstraint(low[15:], high[15:], xs[15:]).evaluator(
@@ -972,7 +987,8 @@ def _one_sided(value: Dual, lower, upper) -> Dual:
     return _concat(parts)
 
 
-def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray, robust: bool = False):
+def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray, robust: bool = False,
+                 margin_cap: float | None = None, iterations: int | None = None):
     """The same program with scipy's SLSQP (the Python counterpart of fmincon SQP)."""
     from scipy.optimize import minimize
 
@@ -986,31 +1002,36 @@ def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray, robust: bool = False):
             "jac": (lambda v, n=name: _one_sided(*evaluator.values(v)[n]).grad),
         })
     cfg = problem.config
-    low, high = _variable_bounds(problem, robust)
+    low, high = _variable_bounds(problem, robust, margin_cap)
+    if iterations is None:
+        iterations = cfg.robust_max_iterations if robust else cfg.max_iterations
     bounds = [(None if not np.isfinite(lo) else lo, None if not np.isfinite(hi) else hi)
               for lo, hi in zip(low, high)]
     res = minimize(
         lambda v: float(c @ v), x0, jac=lambda v: c, method="SLSQP", bounds=bounds,
         constraints=cons,
-        options={"maxiter": cfg.robust_max_iterations if robust else cfg.max_iterations,
-                 "ftol": 1e-9},
+        options={"maxiter": iterations, "ftol": 1e-9},
     )
     return res.x, bool(res.success), str(res.message), evaluator.evaluations
 
 
 def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
-                x0: np.ndarray | None = None, robust: bool = False):
+                x0: np.ndarray | None = None, robust: bool = False,
+                margin_cap: float | None = None, iterations: int | None = None):
+    """One solve from a heuristic guess (or from x0); ``margin_cap`` bounds the robust
+    solve's m from above and ``iterations`` overrides the iteration budget."""
     x0 = _start(problem, guess) if x0 is None else x0
     cfg = problem.config
+    if iterations is None:
+        iterations = cfg.robust_max_iterations if robust else cfg.max_iterations
     if cfg.solver == "slsqp":
-        x, ok, status, evaluations = _solve_slsqp(problem, x0, robust)
+        x, ok, status, evaluations = _solve_slsqp(problem, x0, robust, margin_cap, iterations)
         return x, ok, status, evaluations
-    prog, xs, evaluator = _build_program(problem, x0, robust)
+    prog, xs, evaluator = _build_program(problem, x0, robust, margin_cap)
     options = SolverOptions()
     if cfg.solver == "snopt":
         solver = SnoptSolver()
-        options.SetOption(solver.solver_id(), "Major iterations limit",
-                          cfg.robust_max_iterations if robust else cfg.max_iterations)
+        options.SetOption(solver.solver_id(), "Major iterations limit", iterations)
         options.SetOption(solver.solver_id(), "Major feasibility tolerance", 1e-7)
         options.SetOption(solver.solver_id(), "Major optimality tolerance",
                           cfg.optimality_tolerance)
@@ -1018,8 +1039,7 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
             options.SetOption(solver.solver_id(), "Scale option", cfg.snopt_scale_option)
     else:
         solver = IpoptSolver()
-        options.SetOption(solver.solver_id(), "max_iter",
-                          cfg.robust_max_iterations if robust else cfg.max_iterations)
+        options.SetOption(solver.solver_id(), "max_iter", iterations)
         options.SetOption(solver.solver_id(), "print_level", 0)
         options.SetOption(solver.solver_id(), "tol", 1e-6)
         options.SetOption(solver.solver_id(), "constr_viol_tol", 1e-8)
@@ -1126,6 +1146,18 @@ def robustify(problem: RegraspProblem, x: np.ndarray):
         return None, "robust solve disabled", 0, 0.0
     x0 = np.concatenate([x[:15], [min(float(x[15]), cfg.limit_scale), cfg.slip_margin]])
     xr, ok, status, evaluations = _solve_once(problem, x0=x0, robust=True)
+    if (cfg.robust_restore_iterations > 0 and np.all(np.isfinite(xr))
+            and not _acceptable(problem, xr[:15]) and xr[16] > cfg.slip_margin + 1e-3):
+        # Measured on the small-correction replans: the robust solve often ends at its
+        # iteration limit with m near max_slip_margin and rows outside by 1e-6..4e-3;
+        # discarding that point wasted the solve and left the margin at its floor.
+        cap = cfg.slip_margin + cfg.robust_restore_fraction * (float(xr[16]) - cfg.slip_margin)
+        xs, _, status_s, evaluations_s = _solve_once(
+            problem, x0=xr, robust=True, margin_cap=cap,
+            iterations=cfg.robust_restore_iterations)
+        evaluations += evaluations_s
+        status += f"; restoration from m = {xr[16]:.2f}, capped at {cap:.2f}: {status_s}"
+        xr = xs
     elapsed = time.perf_counter() - start
     if not (np.all(np.isfinite(xr)) and _acceptable(problem, xr[:15])) or xr[16] <= cfg.slip_margin:
         return None, status, evaluations, elapsed
