@@ -37,7 +37,11 @@ feasible plans, the gentlest: it minimises the utilisation s (the largest fracti
 the Table 4.1 rate limits the motion uses) + ``time_weight`` x total time. The robust
 second solve starts from it and maximises the slip-onset margin m (the planned slide
 still starts when the true friction is (1 + m) times the planned one) with s allowed up
-to ``limit_scale``.
+to ``limit_scale``. When that solve stops at its iteration limit just outside the
+constraints with a larger margin (7 of 22 measured replans and feasible problems), a
+short restoration solve from there, with m capped a little below what it reached,
+recovers a feasible robust plan (5 of those 7) instead of falling back to the first
+plan's floor margin (:func:`robustify`).
 Derivatives are exact (forward-mode dual numbers, vectorised over all samples).
 """
 

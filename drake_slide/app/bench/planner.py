@@ -81,7 +81,20 @@ def _effort(runs) -> dict:
         "median stage seconds (over the plans that ran the stage)": {
             k: _median([p.stage_times[k] for p in plans if k in p.stage_times])
             for k in stages},
+        # The robust solve's result: the slip margin of the validated plans (the plan
+        # still slides with friction up to (1 + m) x the planner's) and how many are left
+        # at the first solve's floor (PlannerConfig.slip_margin).
+        "slip margin of validated plans, median [count at the floor]": _margins(plans),
     }
+
+
+def _margins(plans) -> list:
+    margins = [p.constraint_residuals["slip_margin"] for p in plans
+               if p.success and "slip_margin" in p.constraint_residuals]
+    if not margins:
+        return [None, 0]
+    floor = PlannerConfig().slip_margin
+    return [_median(margins), sum(m <= floor + 1e-9 for m in margins)]
 
 
 def _result(*, name, description, ours, theirs, repeats, extra, limit,
