@@ -15,9 +15,13 @@ from planning.pinch.problems import THESIS_GOAL
 from planning.pinch.regrasp_program import PlannerConfig, plan_dynamic_regrasp
 
 # Replan problem 9 of the bench (drake_slide.app.bench.planner.replan_problems(10, seed=0)):
-# a 1.5 mm correction whose robust solve ends at its iteration limit with m = 0.5 and two
-# sticking rows outside by ~2e-3 (measured 22 Dec 2026).
+# a 1.5 mm correction whose robust solve, with the default 60 iterations, ends at its
+# iteration limit with m = 0.5 and sticking rows outside by ~2e-3 (measured 22 Dec 2026).
+# The test gives the robust solve 8 iterations, so that it surely stops at the limit on
+# any machine (SNOPT's path differs in the last digits between CPUs); measured: restored
+# to m = 0.42 (0.39 on the thesis example), as with the default budget.
 R_INIT = np.array([0.0014425060163286902, 0.0005566259534420842, 3.1494706828729164])
+SHORT = dict(robust_max_iterations=8)
 
 
 def _error_with_more_friction(plan, factor):
@@ -31,7 +35,7 @@ def _error_with_more_friction(plan, factor):
 
 def test_restored_robust_plan_still_slides_with_more_friction():
     start_error = np.hypot(*(R_INIT - THESIS_GOAL)[:2])
-    restored = plan_dynamic_regrasp(R_INIT, THESIS_GOAL)
+    restored = plan_dynamic_regrasp(R_INIT, THESIS_GOAL, config=PlannerConfig(**SHORT))
     assert restored.success, restored.reason
     assert "restoration" in restored.solver_status
     margin = restored.constraint_residuals["slip_margin"]
@@ -40,7 +44,7 @@ def test_restored_robust_plan_still_slides_with_more_friction():
     assert slides and error < 0.9 * start_error
 
     floor = plan_dynamic_regrasp(R_INIT, THESIS_GOAL,
-                                 config=PlannerConfig(robust_restore_iterations=0))
+                                 config=PlannerConfig(robust_restore_iterations=0, **SHORT))
     assert floor.success, floor.reason
     assert floor.constraint_residuals["slip_margin"] == pytest.approx(0.1)
     error, slides = _error_with_more_friction(floor, 1.3)
