@@ -85,10 +85,13 @@ class Dual:
         return Dual(-self.val, -self.grad)
 
     def __sub__(self, other):
-        return self + (-self._lift(other))
+        if not isinstance(other, Dual):
+            return self + (-np.asarray(other, dtype=float))
+        return Dual(self.val - other.val, self.grad - other.grad)
 
     def __rsub__(self, other):
-        return self._lift(other) - self
+        # other - self for a constant other (a Dual other calls __sub__).
+        return (-self) + other
 
     def __mul__(self, other):
         if not isinstance(other, Dual):
@@ -141,6 +144,18 @@ class Dual:
     def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
         if method != "__call__" or kwargs:
             return NotImplemented
+        if len(inputs) == 2 and not all(isinstance(x, Dual) for x in inputs):
+            # A constant and a Dual: the constant-operand paths, without lifting the
+            # constant to a Dual with zero derivatives (the same values).
+            a, b = inputs
+            if ufunc is np.add:
+                return b + a if isinstance(b, Dual) else a + b
+            if ufunc is np.subtract:
+                return b.__rsub__(a) if isinstance(b, Dual) else a - b
+            if ufunc is np.multiply:
+                return b * a if isinstance(b, Dual) else a * b
+            if ufunc is np.true_divide:
+                return b.__rtruediv__(a) if isinstance(b, Dual) else a / b
         n = next(x.n for x in inputs if isinstance(x, Dual))
         args = [x if isinstance(x, Dual) else Dual.constant(x, n) for x in inputs]
         if ufunc is np.add:
