@@ -46,11 +46,6 @@ class Dual:
     def __len__(self):
         return len(self.val)
 
-    def _lift(self, other) -> Dual:
-        if isinstance(other, Dual):
-            return other
-        return Dual.constant(other, self.n)
-
     # -- indexing and shaping ---------------------------------------------------------
     def __getitem__(self, idx):
         if not isinstance(idx, tuple):

@@ -284,6 +284,15 @@ def _cubic_segment(q0, v0, q1, v1, duration, s):
     )
 
 
+def _slide_path(r_init, delta, bulge, tau):
+    """sigma(tau) = 3 tau^2 - 2 tau^3 and the sliding path r^B(tau): the straight line
+    r_init + sigma delta plus, when slide_bulge = b != 0, the detour 4 sigma (1 - sigma) b
+    (peak b at mid-slide, body axes, no rotation part)."""
+    sigma = 3 * tau**2 - 2 * tau**3
+    hump = 4.0 * sigma * (1.0 - sigma)
+    return sigma, r_init[None] + sigma[:, None] * delta[None] + hump[:, None] * bulge
+
+
 def _outer(weights, vec):
     """weights (m,) times vec (3,) -> (m, 3) for floats or Duals."""
     if isinstance(vec, Dual):
@@ -345,14 +354,10 @@ class RegraspProblem:
         # Sliding phase: nodes, quadrature and the body-axes frictional wrench w^B(tau).
         self.tau, self.S = chebyshev_integration_matrix(config.n_slide_nodes)
         tau = self.tau
-        self.sigma = 3 * tau**2 - 2 * tau**3
+        bulge = np.array([config.slide_bulge[0], config.slide_bulge[1], 0.0])
+        self.sigma, self.r_B = _slide_path(self.r_init, delta, bulge, tau)
         self.sigma_d = 6 * tau - 6 * tau**2
         self.sigma_dd = 6 - 12 * tau
-        # The sliding path r^B(tau): the straight line plus, when slide_bulge = b != 0, the
-        # detour 4 sigma (1 - sigma) b (peak b at mid-slide, body axes, no rotation part).
-        bulge = np.array([config.slide_bulge[0], config.slide_bulge[1], 0.0])
-        hump = 4.0 * self.sigma * (1.0 - self.sigma)
-        self.r_B = self.r_init[None] + self.sigma[:, None] * delta[None] + hump[:, None] * bulge
         # d r^B / d tau = sigma_d * path_dir, d2 r^B / d tau2 = sigma_dd * path_dir +
         # sigma_d^2 * path_dir', with path_dir = delta + 4 (1 - 2 sigma) b.
         self.path_dir = delta[None] + (4.0 * (1.0 - 2.0 * self.sigma))[:, None] * bulge
@@ -417,10 +422,7 @@ class RegraspProblem:
         again. Its size is measured with the angle scaled by the pad radius (the
         speed of the pad's rim); below MIN_PATH_SPEED_FRACTION of delta's it is refused.
         """
-        tau = np.linspace(0.0, 1.0, 41)
-        sigma = 3 * tau**2 - 2 * tau**3
-        path = (self.r_init[None] + sigma[:, None] * self.delta[None]
-                + (4.0 * sigma * (1.0 - sigma))[:, None] * bulge)
+        _, path = _slide_path(self.r_init, self.delta, bulge, np.linspace(0.0, 1.0, 41))
         # |delta + 4 u b| (scaled) over u = 1 - 2 sigma in [-1, 1]: least at u* (closed form).
         scale = np.array([1.0, 1.0, self.params.patch_radius])
         d, b = self.delta * scale, bulge * scale
@@ -991,8 +993,8 @@ def _one_sided(value: Dual, lower, upper) -> Dual:
     return _concat(parts)
 
 
-def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray, robust: bool = False,
-                 margin_cap: float | None = None, iterations: int | None = None):
+def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray, robust: bool,
+                 margin_cap: float | None, iterations: int):
     """The same program with scipy's SLSQP (the Python counterpart of fmincon SQP)."""
     from scipy.optimize import minimize
 
@@ -1005,10 +1007,7 @@ def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray, robust: bool = False,
             "fun": (lambda v, n=name: _one_sided(*evaluator.values(v)[n]).val),
             "jac": (lambda v, n=name: _one_sided(*evaluator.values(v)[n]).grad),
         })
-    cfg = problem.config
     low, high = _variable_bounds(problem, robust, margin_cap)
-    if iterations is None:
-        iterations = cfg.robust_max_iterations if robust else cfg.max_iterations
     bounds = [(None if not np.isfinite(lo) else lo, None if not np.isfinite(hi) else hi)
               for lo, hi in zip(low, high)]
     res = minimize(
