@@ -36,7 +36,7 @@ from drake_slide.pinch import PinchGrasp
 from drake_slide.planar_dynamics import relative_pose_body, sticking_object_motion, sticking_wrench
 
 __all__ = ["HandMotion", "Mode", "PinchSimResult", "SimulationBudgetExceeded", "budgeted",
-           "simulate_pinch"]
+           "simulate_pinch", "sliding_acceleration"]
 
 
 # At a break, a relative speed below this multiple of stop_speed counts as stopped (the
@@ -134,6 +134,16 @@ class HandMotion:
         qd = np.where(outside[:, None], 0.0, qd)
         qdd = np.where(outside[:, None], 0.0, qdd)
         return q, qd, qdd
+
+
+def sliding_acceleration(pinch: PinchGrasp, params: PinchGraspParams, r_f, v,
+                         mass: np.ndarray) -> np.ndarray:
+    """Object CM acceleration while the pinch slides (Eqs. 4.10, 4.16): the pads'
+    friction wrench for the finger at r_f = q_f - q_o (world axes) moving at v relative
+    to the object, moved to the CM, plus gravity, over ``mass`` = [m, m, I]."""
+    f = pinch.friction_wrench(r_f[:2], v)
+    wrench = np.array([f[0], f[1], f[2] - r_f[1] * f[0] + r_f[0] * f[1]])
+    return (wrench + params.gravity_wrench) / mass
 
 
 class SimulationBudgetExceeded(RuntimeError):
@@ -361,9 +371,7 @@ def simulate_pinch(
             v = qfd - np.array([y[3] - r_f[1] * y[5], y[4] + r_f[0] * y[5], y[5]])
             speed = np.sqrt(v[0] ** 2 + v[1] ** 2 + (ell * v[2]) ** 2)
             v_use = v if speed > 1e-3 * stop_speed and not hold else direction
-            f = pinch.friction_wrench(r_f[:2], v_use)
-            wrench = np.array([f[0], f[1], f[2] - r_f[1] * f[0] + r_f[0] * f[1]])
-            acc = (wrench + params.gravity_wrench) / mass
+            acc = sliding_acceleration(pinch, params, r_f, v_use, mass)
             return np.concatenate([y[3:], acc])
 
         def stop_event(time, y):

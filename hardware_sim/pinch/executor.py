@@ -228,7 +228,8 @@ class StationExecutor:
             counters_before = feedback.counters(self.simulator.get_context())
             feedback.set_plan(reference, r_f_B=plan.r_f_B, q_object=plan.q_object,
                               t_plan0=t_plan0,
-                              slide=plan.sliding_interval, end=plan.total_time)
+                              slide=plan.sliding_interval, end=plan.total_time,
+                              q_hand=plan.q_hand, params=plan.params)
         t_end = t_plan0 + duration + config.settle_time
         completed = self._advance(t_end)
         self._command = reference.value(reference.end_time())[:, 0]

@@ -281,6 +281,19 @@ class SlideFeedbackConfig:
     vision_stamp: str = "arrival"
     # The camera frame rate for "frame_counter" [Hz] (Sec. 3.2: 360 Hz).
     vision_frame_rate: float = 360.0
+    # Feedback law during the planned slide: "pd" (the PD above) or "tvlqr" (a
+    # time-varying LQR on the sliding dynamics linearised about the plan,
+    # hardware_sim.pinch.slide_lqr; the feed-forward, the stop window's PD, the limits and
+    # the stale fallback are the same) [-].
+    law: str = "pd"
+    # TVLQR weights: an r_f^B error of lqr_error_scale [m] (angles times angle_length) is
+    # worth a hand acceleration of lqr_effort [m/s^2]; the error left at the slide's
+    # planned end weighs lqr_terminal_weight times that per second of slide [-]; d a_o /
+    # d v is taken at no less than lqr_speed_floor of relative speed [m/s].
+    lqr_error_scale: float = 1e-3
+    lqr_effort: float = 1.0
+    lqr_terminal_weight: float = 20.0
+    lqr_speed_floor: float = 0.1
 
     def validate(self, path: str) -> None:
         for name in ("natural_frequency", "damping_ratio", "derivative_time_constant",
@@ -291,6 +304,11 @@ class SlideFeedbackConfig:
             raise ValueError(f"{path}.vision_stamp = {self.vision_stamp!r} breaks 'one of "
                              "arrival, frame_counter'")
         check_positive(f"{path}.vision_frame_rate", self.vision_frame_rate)
+        if self.law not in ("pd", "tvlqr"):
+            raise ValueError(f"{path}.law = {self.law!r} breaks 'one of pd, tvlqr'")
+        for name in ("lqr_error_scale", "lqr_effort", "lqr_speed_floor"):
+            check_positive(f"{path}.{name}", getattr(self, name))
+        check_positive(f"{path}.lqr_terminal_weight", self.lqr_terminal_weight, allow_zero=True)
         check_positive(f"{path}.stop_time", self.stop_time, allow_zero=True)
         check_positive(f"{path}.lead_time", self.lead_time, allow_zero=True)
         check_positive(f"{path}.vision_delay", self.vision_delay, allow_zero=True)

@@ -65,10 +65,11 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_slide.params import ArmLimits
+from drake_slide.params import ArmLimits, PinchGraspParams
 from hardware_sim.common.controller import PLANAR_JOINT_INDICES, hold_trajectory
 from hardware_sim.common.vision import ESTIMATE_LAYOUT, ESTIMATE_SIZE
 from hardware_sim.pinch.scenario import SlideFeedbackConfig
+from hardware_sim.pinch.slide_lqr import NominalMotion, design_slide_lqr
 from planning.pinch.arm3r import Arm3R
 
 __all__ = ["FEEDBACK_STATE", "SlideFeedback"]
@@ -102,20 +103,49 @@ FEEDBACK_STATE = {
     "n_hold": 42,  # samples averaged into r_hold before the slide
     "clock_offset": 43,  # min over frames of (arrival - frame number / rate) [s]
     "have_offset": 44,  # 1 once clock_offset holds a frame
+    # law tvlqr: the Kalman filter of the object's deviation from the plan,
+    # z = [q_o - q_o,plan, q_o_dot - q_o_dot,plan, acceleration bias] (9, world axes)
+    "kf_on": 45,  # 1 once the filter is initialised for this plan's slide
+    "kf_h": slice(46, 52),  # the hand's deviation from the plan at the last tick
+    "kf_u": slice(52, 55),  # the hand acceleration correction in force (world axes)
+    "kf_hu": slice(46, 55),  # both (the estimator's input)
+    "kf_z": slice(55, 64),
+    "kf_P": slice(64, 145),  # its covariance, 9 x 9 row-major
 }
-_STATE_SIZE = 45
+_STATE_SIZE = 145
+# The TVLQR's estimator (law tvlqr): process noise of the object acceleration [m/s^2
+# per sqrt(Hz)] and of its bias (the friction's mismatch, a random walk) [m/s^3 per
+# sqrt(Hz)] and the bias' initial std [m/s^2]. Tuned on the analytic model with 1-2 mm
+# vision noise (final error < 1.5 mm at mu 0.14-0.19, no rate limits).
+_KF_ACCELERATION_NOISE = 0.2
+_KF_BIAS_NOISE = 5.0
+_KF_BIAS_STD = 0.5
 _HOLD_SAMPLES = 10  # r_hold before the slide: the mean of the first samples
 # Reset when a plan starts (set_plan): the fit, the phase, the extremes reported per
 # plan, and the correction itself (the executor moves what is left of it into the new
 # reference, see set_plan).
 _PER_PLAN = ("e0", "n0", "fit_num", "fit_den", "delta", "phase", "n_hold", "closed",
-             "dq", "dqd", "u", "max_error_xy", "max_correction_xy")
+             "dq", "dqd", "u", "max_error_xy", "max_correction_xy", "kf_on", "kf_u")
 _EMA_TIME = 0.01
 _COUNTERS = ("ticks_active", "ticks_saturated", "ticks_stale", "fallbacks")
 
 
 def _wrap(angle: float) -> float:
     return math.remainder(angle, 2.0 * math.pi)
+
+
+def _inverse3(m) -> np.ndarray:
+    """The inverse of a 3 x 3 matrix by its adjugate, in Python floats: ~5 us where
+    ``numpy.linalg.solve`` costs ~20 us of call overhead (the estimator's update; the
+    Jacobian solve keeps numpy's, so the PD's runs stay bit for bit those measured)."""
+    (a, b, c), (d, e, f), (g, h, i) = m.tolist()
+    co = (e * i - f * h, f * g - d * i, d * h - e * g)
+    det = a * co[0] + b * co[1] + c * co[2]
+    if det == 0.0:
+        raise np.linalg.LinAlgError("singular 3 x 3 matrix")
+    return np.array([[co[0], c * h - b * i, b * f - c * e],
+                     [co[1], a * i - c * g, c * d - a * f],
+                     [co[2], b * g - a * h, a * e - b * d]]) / det
 
 
 def _kinematics(arm: Arm3R, q, qd):
@@ -179,6 +209,11 @@ class SlideFeedback(LeafSystem):
         self._plan_id = 0
         self._slide = (math.inf, -math.inf)
         self._object = None
+        self._lqr = None  # (SlideLQR, NominalMotion, plan-clock shift) with law tvlqr
+        sigma = config.estimate_noise
+        self._kf_vision = np.diag([sigma ** 2, sigma ** 2, (sigma / config.angle_length) ** 2])
+        self._kf_noise = np.diag([0.0] * 3 + [_KF_ACCELERATION_NOISE ** 2 * self.period] * 3
+                                 + [_KF_BIAS_NOISE ** 2 * self.period] * 3)
         self._prior = (config.estimate_noise / config.friction_scale_prior_std) ** 2
         self._weights = np.array([1.0, 1.0, config.angle_length])
         self.wam_state_input = self.DeclareVectorInputPort("wam_state", 14)
@@ -204,7 +239,9 @@ class SlideFeedback(LeafSystem):
 
     def set_plan(self, reference: PiecewisePolynomial, *, r_f_B: PiecewisePolynomial | None,
                  q_object: PiecewisePolynomial | None = None, t_plan0: float = 0.0,
-                 slide: tuple[float, float] = (0.0, 0.0), end: float | None = None) -> None:
+                 slide: tuple[float, float] = (0.0, 0.0), end: float | None = None,
+                 q_hand: PiecewisePolynomial | None = None,
+                 params: PinchGraspParams | None = None) -> None:
         """Track ``reference`` (7 rows, station clock) and correct toward ``r_f_B`` (3 rows,
         the plan's clock starting at ``t_plan0`` on the station clock) during the plan's
         sliding interval ``slide`` = (T1, T1 + T2) [s] (plan clock), widened by the
@@ -214,9 +251,13 @@ class SlideFeedback(LeafSystem):
         the correction held so far is dropped at the first tick of the new plan, not
         added a second time. With ``hold_in_sticking`` the feedback also holds
         r_f^B in the sticking phases from the plan's start to ``end`` (plan clock, default
-        the slide window's end). ``r_f_B=None``: no feedback (plain reference)."""
+        the slide window's end). ``r_f_B=None``: no feedback (plain reference). With
+        ``law: tvlqr`` the gains are designed here from ``q_object``, ``q_hand`` (the plan's
+        finger motion) and ``params`` (the planner's model and friction); all three are
+        then required."""
         self._set_reference(reference)
         self._plan_id += 1
+        self._lqr = None
         if r_f_B is None:
             self._r_plan, self._window = None, (math.inf, -math.inf)
             return
@@ -242,6 +283,19 @@ class SlideFeedback(LeafSystem):
             t1 = start + q_object.start_time()
             self._object = (q_object, q_object.derivative(2), shift,
                             q_object.value(t1)[:, 0], q_dot.value(t1)[:, 0], t_plan0 + start)
+        if self.config.law == "tvlqr" and end > start:
+            if q_object is None or q_hand is None or params is None:
+                raise ValueError("feedback.law = 'tvlqr' needs the plan's q_object, q_hand "
+                                 "and params in set_plan")
+            cfg = self.config
+            nominal = NominalMotion(q_object, q_hand)
+            plan0 = q_object.start_time()
+            gains = design_slide_lqr(
+                nominal, params, (plan0 + start, plan0 + end), dt=self.period,
+                error_scale=cfg.lqr_error_scale, effort=cfg.lqr_effort,
+                angle_length=cfg.angle_length, terminal_weight=cfg.lqr_terminal_weight,
+                speed_floor=cfg.lqr_speed_floor)
+            self._lqr = (gains, nominal, float(t_plan0) - plan0)
 
     def _ref(self, trajectory, t: float) -> np.ndarray:
         return trajectory.value(min(t, self._t_end))[:, 0]
@@ -330,6 +384,47 @@ class SlideFeedback(LeafSystem):
                 hand = None
         fresh = bool(fresh and hand is not None and np.all(np.isfinite(pose)))
         return t_meas, pose, hand, fresh
+
+    def _lqr_acceleration(self, x, t, t_meas, new_sample, pose, hand_now,
+                          hand_rate) -> np.ndarray:
+        """-K(t) [z_hat, h] at tick t (world axes): h the hand's deviation from the plan
+        (encoders, exact enough to be an input), z_hat the Kalman estimate of the object's
+        deviation and of a bias on its acceleration (the friction's mismatch, a random
+        walk), updated in ``x``. The prediction is the LQR's own discretised model; the
+        measurement each new vision sample's object pose (noise ``estimate_noise``,
+        angles over ``angle_length``). Differentiating vision for the object's velocity,
+        as the PD does, fed millimetre jumps through the LQR's velocity gains (tens of
+        m/s^2 on the analytic model with 0.2 mm of noise); the filter's velocity comes
+        from the model and the hand instead."""
+        gains, nominal, shift = self._lqr
+        k = gains.index(t - shift)
+        hand = np.concatenate([hand_now, hand_rate]) - nominal.hand_state(t - shift)
+        hand[2] = _wrap(hand[2])
+        if x[FEEDBACK_STATE["kf_on"]] < 0.5:
+            z = np.zeros(9)
+            P = np.diag([self.config.estimate_noise ** 2] * 3 + [1e-4] * 3
+                        + [_KF_BIAS_STD ** 2] * 3)
+            x[FEEDBACK_STATE["kf_on"]] = 1.0
+        else:
+            z = x[FEEDBACK_STATE["kf_z"]]
+            P = x[FEEDBACK_STATE["kf_P"]].reshape(9, 9)
+            k_prev = max(k - 1, 0)
+            F = gains.estimator_F[k_prev]
+            z = F @ z
+            z[:6] += gains.estimator_G[k_prev] @ x[FEEDBACK_STATE["kf_hu"]]
+            P = F @ P @ F.T + self._kf_noise
+        if new_sample:
+            innovation = pose - nominal.object_pose(t_meas - shift) - z[:3]
+            innovation[2] = _wrap(innovation[2])
+            gain = P[:, :3] @ _inverse3(P[:3, :3] + self._kf_vision)
+            z = z + gain @ innovation
+            P = P - gain @ P[:3, :]
+            P = 0.5 * (P + P.T)
+        x[FEEDBACK_STATE["kf_z"]] = z
+        x[FEEDBACK_STATE["kf_P"]] = P.ravel()
+        x[FEEDBACK_STATE["kf_h"]] = hand
+        K = gains.gains[k]
+        return -(K[:, :6] @ z[:6] + K[:, 6:] @ hand)
 
     def step(self, t: float, x: np.ndarray, wam_state: np.ndarray,
              estimate: np.ndarray) -> np.ndarray:
@@ -424,9 +519,14 @@ class SlideFeedback(LeafSystem):
             if pre_slide and not cfg.hold_in_sticking:
                 a_world = np.zeros(3)
             else:
-                a_body = self._kp * e + self._kd * edot
-                a_world = np.array([c * a_body[0] - s * a_body[1],
-                                    s * a_body[0] + c * a_body[1], a_body[2]])
+                if (self._lqr is not None and self._slide[0] <= t <= self._slide[1]
+                        and self._lqr[0].active[self._lqr[0].index(t - self._lqr[2])]):
+                    a_world = self._lqr_acceleration(x, t, t_meas, new_sample, pose,
+                                                     hand_now, jac @ qd146)
+                else:
+                    a_body = self._kp * e + self._kd * edot
+                    a_world = np.array([c * a_body[0] - s * a_body[1],
+                                        s * a_body[0] + c * a_body[1], a_body[2]])
                 if (not pre_slide and t_meas <= self._slide[1]
                         and self._object is not None):
                     q_o, q_o_ddot, o_shift, q_o1, v_o1, t1 = self._object
@@ -486,6 +586,9 @@ class SlideFeedback(LeafSystem):
         if np.any(np.abs(clipped - u) > 1e-12):
             x[FEEDBACK_STATE["ticks_saturated"]] += 1
         u = clipped
+        if self._lqr is not None:
+            # The hand acceleration correction in force (the estimator's prediction input).
+            x[FEEDBACK_STATE["kf_u"]] = jac @ u + jac_dot @ dqd
         dq = dq + dqd * dt + 0.5 * u * dt * dt
         dqd = dqd + u * dt
         x[FEEDBACK_STATE["dq"]] = dq

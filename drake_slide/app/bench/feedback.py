@@ -9,6 +9,9 @@ expensive path). The target is 0.5 ms, the thesis' control-loop budget (Sec. 3.3
 same-run baseline is the CAF's per-tick work for one body (a sample added, the
 quadratic refitted, a pose predicted: ``ConstantAccelerationFilter``), which the 500 Hz
 loop already affords. The pure law (``SlideFeedback.step`` on arrays) is an extra.
+``slide_feedback.tick_tvlqr`` is the same tick with ``law: tvlqr`` (the Kalman update of
+the 15-state estimate and the gains, :mod:`hardware_sim.pinch.slide_lqr`) in the middle
+of the thesis plan's slide.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import numpy as np
 from drake_slide.app.bench import harness as bench
 
 
-def _feedback_system():
+def _feedback_system(law: str = "pd"):
     from hardware_sim.common.controller import PLANAR_JOINT_INDICES, hold_trajectory
     from hardware_sim.common.models import planar_wam_positions
     from hardware_sim.common.vision import ESTIMATE_LAYOUT, ESTIMATE_SIZE
@@ -32,15 +35,28 @@ def _feedback_system():
     arm = exact_arm3r()
     q146 = np.array([0.3, 1.6, -0.4])
     q0 = planar_wam_positions(q146)
-    system = SlideFeedback(arm=arm, config=SlideFeedbackConfig(enabled=True), period=0.002,
-                           q0=q0)
-    t = np.linspace(0.0, 1.0, 101)
-    r_plan = np.column_stack([-0.01 + 0.01 * t, -0.02 + 0.02 * t, math.pi - 0.3 + 0.3 * t])
-    q_object = np.column_stack([0.5 + 0.1 * t ** 2, 0.2 * t, 0.1 * t])
-    system.set_plan(hold_trajectory(q0), r_f_B=hermite(t, r_plan, np.gradient(r_plan, t,
-                                                                               axis=0)),
-                    q_object=hermite(t, q_object, np.gradient(q_object, t, axis=0)),
-                    t_plan0=0.0, slide=(0.1, 0.9))
+    system = SlideFeedback(arm=arm, config=SlideFeedbackConfig(enabled=True, law=law),
+                           period=0.002, q0=q0)
+    if law == "tvlqr":
+        # The gains need a real slide: the thesis plan's (its measurement is synthetic).
+        from planning.pinch.problems import THESIS_GOAL, THESIS_INIT
+        from planning.pinch.regrasp_program import plan_dynamic_regrasp
+
+        plan = plan_dynamic_regrasp(THESIS_INIT, THESIS_GOAL, validate=False, refine=False)
+        plan.require_success()
+        t1, t2 = plan.sliding_interval
+        system.set_plan(hold_trajectory(q0), r_f_B=plan.r_f_B, q_object=plan.q_object,
+                        q_hand=plan.q_hand, params=plan.params, t_plan0=0.0, slide=(t1, t2))
+        clock = (t1 + 0.25 * (t2 - t1), t1 + 0.75 * (t2 - t1))  # the LQR's ticks
+    else:
+        t = np.linspace(0.0, 1.0, 101)
+        r_plan = np.column_stack([-0.01 + 0.01 * t, -0.02 + 0.02 * t,
+                                  math.pi - 0.3 + 0.3 * t])
+        q_object = np.column_stack([0.5 + 0.1 * t ** 2, 0.2 * t, 0.1 * t])
+        system.set_plan(hold_trajectory(q0), r_f_B=hermite(t, r_plan, np.gradient(
+            r_plan, t, axis=0)), q_object=hermite(t, q_object, np.gradient(q_object, t, axis=0)),
+            t_plan0=0.0, slide=(0.1, 0.9))
+        clock = (0.3, 0.85)
     wam = np.zeros(14)
     wam[list(PLANAR_JOINT_INDICES)] = q146
     hand = np.asarray(arm.forward_kinematics(q146), float)
@@ -51,20 +67,32 @@ def _feedback_system():
     context = system.CreateDefaultContext()
     system.wam_state_input.FixValue(context, wam)
     port = system.estimate_input.FixValue(context, estimate)
-    return system, context, port, estimate, wam
+    return system, context, port, estimate, wam, clock
 
 
 @bench.register("slide_feedback.tick",
                 "one 500 Hz tick of the slide feedback, closed loop while sliding (issue 14)")
 def bench_slide_feedback_tick(quick: bool) -> bench.BenchResult:
+    return _tick_bench("slide_feedback.tick", "pd", quick)
+
+
+@bench.register("slide_feedback.tick_tvlqr",
+                "one 500 Hz tick of the slide feedback with law tvlqr (Kalman update + gains)")
+def bench_slide_feedback_tick_tvlqr(quick: bool) -> bench.BenchResult:
+    return _tick_bench("slide_feedback.tick_tvlqr", "tvlqr", quick)
+
+
+def _tick_bench(name: str, law: str, quick: bool) -> bench.BenchResult:
     from drake_slide.caf import ConstantAccelerationFilter
     from hardware_sim.common.vision import ESTIMATE_LAYOUT
 
-    system, context, port, estimate, wam = _feedback_system()
-    clock = [0.3]
+    system, context, port, estimate, wam, (t_low, t_high) = _feedback_system(law)
+    clock = [t_low]
 
     def ours():
         clock[0] += 0.002
+        if clock[0] > t_high:  # stay in the closed-loop sliding ticks
+            clock[0] = t_low
         t = clock[0]
         estimate[ESTIMATE_LAYOUT["t_query"]] = t
         estimate[ESTIMATE_LAYOUT["raw_t_arrival"]] = t - 1e-3 + clock[0] * 1e-6
@@ -90,9 +118,9 @@ def bench_slide_feedback_tick(quick: bool) -> bench.BenchResult:
     ours()  # the first tick initialises the closed loop
     repeats, calls = (3, 200) if quick else (7, 1000)
     result = bench.compare(
-        name="slide_feedback.tick",
-        description="one 500 Hz tick of the slide feedback, closed loop while sliding "
-                    "(issue 14)",
+        name=name,
+        description=f"one 500 Hz tick of the slide feedback (law {law}), closed loop while "
+                    "sliding (issue 14)",
         run=ours,
         baseline=baseline,
         baseline_name="CAF per-tick work for one body (add a sample, refit, predict)",

@@ -13,7 +13,9 @@ r_f^B(t) open loop vs with feedback at ``--figure-friction``, cf. thesis Fig. 4.
 The full grid (5 frictions x 10 starts x 4 modes) is ~200 station runs; the defaults
 are a reduced grid. Iteration 0 of "estimate" equals "open" and of "both" equals
 "feedback" (same plan, same seeds), so ``--loops estimate,both`` gives all four first
-regrasps. Exit code 0 when every case completed, 1 otherwise, 2 for bad input.
+regrasps. ``--feedback-law tvlqr`` runs the feedback loops with the time-varying LQR
+(:mod:`hardware_sim.pinch.slide_lqr`) instead of the PD. Exit code 0 when every case
+completed, 1 otherwise, 2 for bad input.
 """
 
 from __future__ import annotations
@@ -49,6 +51,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     parser.add_argument("--figure-friction", type=float, default=0.17,
                         help="friction of the figure's runs (default 0.17)")
+    parser.add_argument("--feedback-law", default="pd", choices=("pd", "tvlqr"),
+                        help="slide feedback law of the feedback loops (feedback.law; "
+                             "default pd)")
     parser.add_argument("--out", default="out/loop_compare", metavar="DIR",
                         help="output folder (default out/loop_compare)")
 
@@ -109,7 +114,8 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
 
     results = compare_loops(frictions, loops, _starts(args.starts, args.seed), seed=args.seed,
                             iterations=args.iterations, workers=args.workers,
-                            progress=progress, save_dir=str(out.path("cases")))
+                            progress=progress, save_dir=str(out.path("cases")),
+                            feedback_law=args.feedback_law)
     wall = time.perf_counter() - start
     files = ["summary.json"]
     traces = {}
@@ -128,7 +134,7 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
     table = comparison_table(results)
     summary = {"job": "loop-compare", "frictions": frictions, "loops": loops,
                "starts": args.starts, "iterations": args.iterations, "seed": args.seed,
-               "wall_time_s": wall, "table": table.splitlines(), "cases": results,
-               "files": files}
+               "feedback_law": args.feedback_law, "wall_time_s": wall,
+               "table": table.splitlines(), "cases": results, "files": files}
     out.write_json("summary.json", summary)
     return 0 if all(case.get("completed") for case in results) else 1, table, files, wall
