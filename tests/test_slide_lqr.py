@@ -179,3 +179,34 @@ def test_station_first_regrasp_with_the_tvlqr_law():
     assert feedback["ticks_active"] > 50 and feedback["ticks_stale"] == 0, feedback
     error = np.asarray(row["error_after_mm_mm_deg"])
     assert np.abs(error[:2]).max() < 4.0 and abs(error[2]) < 4.0, error
+
+
+def test_tvlqr_ticks_use_the_estimator_and_a_dropout_restarts_it(thesis_plan):
+    """SlideFeedback.step with law tvlqr in the middle of the thesis plan's slide, on
+    synthetic measurements: the estimator starts, a stale estimate falls back to the
+    open-loop decay (counted) and restarts the estimator."""
+    from drake_slide.app.bench.feedback import _feedback_system
+    from hardware_sim.common.vision import ESTIMATE_LAYOUT
+    from hardware_sim.pinch.slide_feedback import FEEDBACK_STATE
+
+    system, context, _, estimate, wam, (t_low, _) = _feedback_system("tvlqr")
+    x = context.get_discrete_state(0).CopyToVector()
+    t = t_low
+    for k in range(5):
+        t = t_low + k * DT
+        estimate[ESTIMATE_LAYOUT["t_query"]] = t
+        estimate[ESTIMATE_LAYOUT["raw_t_arrival"]] = t - 1e-3
+        x = system.step(t, x, wam, estimate)
+    assert x[FEEDBACK_STATE["kf_on"]] == 1.0 and x[FEEDBACK_STATE["ticks_active"]] == 5
+    P = x[FEEDBACK_STATE["kf_P"]].reshape(9, 9)
+    assert np.allclose(P, P.T) and np.all(np.linalg.eigvalsh(P) > -1e-12)
+    dq, dqd = x[FEEDBACK_STATE["dq"]].copy(), x[FEEDBACK_STATE["dqd"]].copy()
+    t += DT
+    estimate[ESTIMATE_LAYOUT["t_query"]] = t
+    estimate[ESTIMATE_LAYOUT["raw_t_arrival"]] = t - 0.05  # older than max_estimate_age
+    estimate[ESTIMATE_LAYOUT["stale"]] = 1.0
+    x = system.step(t, x, wam, estimate)
+    assert x[FEEDBACK_STATE["ticks_stale"]] == 1 and x[FEEDBACK_STATE["fallbacks"]] == 1
+    assert x[FEEDBACK_STATE["kf_on"]] == 0.0
+    np.testing.assert_allclose(x[FEEDBACK_STATE["u"]], -36.0 * dq - 12.0 * dqd,
+                               rtol=1e-9, atol=1e-12)

@@ -55,6 +55,15 @@ error and the vision transport delay (0.3 ms mean) it compensates. Cost per tick
 ``max_estimate_age``, or not finite, the tick does not use it: inside the window the
 correction decays toward the open-loop plan, the tick is counted as stale and
 ``fallbacks`` counts the switches from closed to open loop; the executor reports them.
+
+**Law tvlqr** (``feedback.law``). In the planned slide, where the planned relative speed
+is at least ``lqr_speed_floor``, the PD is replaced by u = -K(t) [z_hat, h]: the gains of
+a time-varying LQR on the sliding dynamics linearised about the plan
+(:mod:`hardware_sim.pinch.slide_lqr`, designed in :meth:`SlideFeedback.set_plan`), h the
+hand's deviation from the plan (encoders), z_hat a Kalman estimate of the object's
+deviation and of a bias on its acceleration (:meth:`SlideFeedback._lqr_acceleration`).
+The feed-forward, the stop window's PD, the limits and the stale fallback are as above;
+a stale tick also restarts the estimator.
 """
 
 from __future__ import annotations
@@ -551,6 +560,9 @@ class SlideFeedback(LeafSystem):
                 x[FEEDBACK_STATE["ticks_stale"]] += 1
                 if x[FEEDBACK_STATE["closed"]] > 0.5:
                     x[FEEDBACK_STATE["fallbacks"]] += 1
+                # The TVLQR's estimator is not predicted through a dropout: it starts
+                # afresh (object on the plan, its velocity uncertain) when data returns.
+                x[FEEDBACK_STATE["kf_on"]] = 0.0
             if in_window:
                 # Stale inside the window: fall back to the open-loop plan.
                 u = -self._decay_kp * dq - self._decay_kd * dqd
