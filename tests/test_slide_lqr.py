@@ -210,3 +210,20 @@ def test_tvlqr_ticks_use_the_estimator_and_a_dropout_restarts_it(thesis_plan):
     assert x[FEEDBACK_STATE["kf_on"]] == 0.0
     np.testing.assert_allclose(x[FEEDBACK_STATE["u"]], -36.0 * dq - 12.0 * dqd,
                                rtol=1e-9, atol=1e-12)
+
+
+def test_a_plan_without_relative_motion_gives_no_active_ticks():
+    """A 'slide' in which nothing moves relative to the hand (a plan that only carries
+    the object): nothing to linearise, every tick inactive (the feedback keeps its PD)."""
+    from drake_slide.params import PinchGraspParams
+    from planning.pinch.plan import hermite
+
+    t = np.array([0.0, 0.5])
+    q_o = np.array([[0.5, 0.2, 0.1], [0.55, 0.2, 0.1]])
+    rate = (q_o[1] - q_o[0]) / 0.5
+    q_object = hermite(t, q_o, np.tile(rate, (2, 1)))
+    q_hand = hermite(t, q_o + [0.01, 0.0, np.pi], np.tile(rate, (2, 1)))
+    lqr = design_slide_lqr(NominalMotion(q_object, q_hand), PinchGraspParams(), (0.1, 0.3),
+                           dt=DT, error_scale=1e-3, effort=1.0, angle_length=0.03,
+                           terminal_weight=20.0, speed_floor=0.1)
+    assert not lqr.active.any() and np.all(np.isfinite(lqr.gains))

@@ -128,11 +128,18 @@ def _linearise(pinch, params, mass, X, speed_floor, ell, v_start):
     r_f = X[6:9] - X[0:3]
     v = relative_velocity(X[3:6], X[9:12], r_f)
     speed = math.sqrt(v[0] ** 2 + v[1] ** 2 + (ell * v[2]) ** 2)
+    start_speed = math.sqrt(v_start[0] ** 2 + v_start[1] ** 2 + (ell * v_start[2]) ** 2)
+    A = np.zeros((12, 12))
+    A[0:3, 3:6] = np.eye(3)
+    A[6:9, 9:12] = np.eye(3)
+    if speed == 0.0 and start_speed == 0.0:
+        # No relative motion planned here at all: no friction direction to linearise
+        # about (the tick is inactive; the object's rows are left free).
+        return A, np.zeros(3), 0.0
     if speed == 0.0:
         # At rest relative to the object (the slide's first tick): the friction's
         # direction is the one the slip starts along, taken from ``v_start``.
-        v_lin = v_start * (speed_floor / math.sqrt(
-            v_start[0] ** 2 + v_start[1] ** 2 + (ell * v_start[2]) ** 2))
+        v_lin = v_start * (speed_floor / start_speed)
     else:
         v_lin = v * (speed_floor / speed) if speed < speed_floor else v
 
@@ -163,10 +170,7 @@ def _linearise(pinch, params, mass, X, speed_floor, ell, v_start):
     dv_dX[1, 5] -= r_f[0]
     dv_dX[0, :] += w_o * dr_dX[1, :]  # -(-r_y w_o) wrt r_y
     dv_dX[1, :] -= w_o * dr_dX[0, :]
-    A = np.zeros((12, 12))
-    A[0:3, 3:6] = np.eye(3)
     A[3:6, :] = d_r @ dr_dX + d_v @ dv_dX
-    A[6:9, 9:12] = np.eye(3)
     # Relative velocity decay: v_dot = u - a_o, so d v_dot / d v = -d_v (hand fixed).
     return A, np.real(np.linalg.eigvals(-d_v)), speed
 
