@@ -176,6 +176,7 @@ def test_station_first_regrasp_with_the_tvlqr_law():
     assert case["feedback_law"] == "tvlqr"
     row = case["iterations"][0]
     feedback = row["feedback"]
+    assert feedback["law"] == "tvlqr"
     assert feedback["ticks_active"] > 50 and feedback["ticks_stale"] == 0, feedback
     error = np.asarray(row["error_after_mm_mm_deg"])
     assert np.abs(error[:2]).max() < 4.0 and abs(error[2]) < 4.0, error

@@ -249,7 +249,7 @@ class StationExecutor:
                 fallbacks=after["fallbacks"] - counters_before["fallbacks"],
                 max_error_xy=after["max_error_xy"],
                 max_correction_xy=after["max_correction_xy"],
-                rate_hz=1.0 / feedback.period)
+                rate_hz=1.0 / feedback.period, law=feedback.config.law)
         self.results.append(result)
         return result
 

@@ -355,7 +355,8 @@ def format_table(summary: dict) -> str:
                              est["identifiable"] else f"mu not used ({est['reason']})")
             fb = row.get("feedback")
             if fb is not None:
-                parts.append(f"feedback {fb['ticks_active']} ticks at {fb['rate_hz']:.0f} Hz, "
+                parts.append(f"feedback ({fb.get('law', 'pd')}) {fb['ticks_active']} ticks at "
+                             f"{fb['rate_hz']:.0f} Hz, "
                              f"{fb['ticks_saturated']} saturated, {fb['ticks_stale']} stale"
                              + (" (fell back to open loop)" if fb["fell_back_to_open_loop"]
                                 else ""))

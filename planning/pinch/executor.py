@@ -65,6 +65,8 @@ class SlideFeedbackReport:
     max_correction_xy: float
     # Rate of the feedback [Hz].
     rate_hz: float
+    # Its law during the slide ("pd" or "tvlqr", feedback.law).
+    law: str = "pd"
 
     @property
     def fell_back(self) -> bool:
