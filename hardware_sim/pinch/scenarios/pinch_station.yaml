@@ -144,6 +144,11 @@ OneOfEverything:
     hold_in_sticking: true
     vision_stamp: frame_counter
     vision_frame_rate: 300.0
+    law: tvlqr
+    lqr_error_scale: 2.0e-3
+    lqr_effort: 0.5
+    lqr_terminal_weight: 10.0
+    lqr_speed_floor: 0.05
   visualization:
     meshcat: false
     replay_html: ""
