@@ -404,7 +404,9 @@ class SlideFeedback(LeafSystem):
         angles over ``angle_length``). Differentiating vision for the object's velocity,
         as the PD does, fed millimetre jumps through the LQR's velocity gains (tens of
         m/s^2 on the analytic model with 0.2 mm of noise); the filter's velocity comes
-        from the model and the hand instead."""
+        from the model and the hand instead. It runs on the LQR's active ticks, one
+        contiguous run in every plan checked (the first regrasps'; small corrections
+        have none and keep the PD)."""
         gains, nominal, shift = self._lqr
         k = gains.index(t - shift)
         hand = np.concatenate([hand_now, hand_rate]) - nominal.hand_state(t - shift)
