@@ -34,27 +34,34 @@ def _design(plan, **kw):
                             plan.sliding_interval, **args)
 
 
+def _euler(plan, pinch, X, t, u, steps, h):
+    """``steps`` explicit Euler steps of h from (X, t) of the sliding model (Eqs. 4.10,
+    4.16) under the plan's finger acceleration plus u; returns (X, t)."""
+    params = plan.params
+    mass = np.array([params.object_mass, params.object_mass, params.object_inertia])
+    hand_acc = plan.q_hand.derivative(2)
+    for _ in range(steps):
+        r_f = X[6:9] - X[:3]
+        a_o = sliding_acceleration(pinch, params, r_f, relative_velocity(X[3:6], X[9:12], r_f),
+                                   mass)
+        X = X + h * np.concatenate([X[3:6], a_o, X[9:12], hand_acc.value(t)[:, 0] + u])
+        t += h
+    return X, t
+
+
 def _slide(plan, mu, lqr=None, perturbation=None, substeps=20):
     """Integrate the slide [T1, T1 + T2] of ``plan`` with friction ``mu`` (hand = plan +
     the LQR's correction from the true state, zero-order hold at DT); returns the relative
     pose error at the planned stop [mm, mm, deg] and the largest |correction| [m/s^2]."""
     nominal = NominalMotion(plan.q_object, plan.q_hand)
-    hand_acc = plan.q_hand.derivative(2)
-    params = plan.params
-    pinch = PinchGrasp(params, mu=mu)
-    mass = np.array([params.object_mass, params.object_mass, params.object_inertia])
+    pinch = PinchGrasp(plan.params, mu=mu)
     t1, t2 = plan.sliding_interval
     X = nominal.state(t1) + (0.0 if perturbation is None else perturbation)
-    t, h, peak = t1, DT / substeps, 0.0
+    t, peak = t1, 0.0
     while t < t2 - 1e-12:
         u = np.zeros(3) if lqr is None else -lqr.gain(t) @ (X - nominal.state(t))
         peak = max(peak, float(np.abs(u[:2]).max()))
-        for _ in range(substeps):
-            r_f = X[6:9] - X[:3]
-            a_o = sliding_acceleration(pinch, params, r_f, relative_velocity(X[3:6], X[9:12], r_f),
-                                       mass)
-            X = X + h * np.concatenate([X[3:6], a_o, X[9:12], hand_acc.value(t)[:, 0] + u])
-            t += h
+        X, t = _euler(plan, pinch, X, t, u, substeps, DT / substeps)
     end = nominal.state(t2)
     e = relative_pose_body(X[:3], X[6:9]) - relative_pose_body(end[:3], end[6:9])
     return np.array([1e3 * e[0], 1e3 * e[1], math.degrees(e[2])]), peak
@@ -87,28 +94,15 @@ def test_output_jacobians_match_finite_differences():
 def test_discrete_model_predicts_the_sliding_model(thesis_plan):
     lqr = _design(thesis_plan)
     nominal = NominalMotion(thesis_plan.q_object, thesis_plan.q_hand)
-    params = thesis_plan.params
-    pinch = PinchGrasp(params)
-    mass = np.array([params.object_mass, params.object_mass, params.object_inertia])
-    hand_acc = thesis_plan.q_hand.derivative(2)
+    pinch = PinchGrasp(thesis_plan.params)
     rng = np.random.default_rng(0)
     for k in (5, len(lqr.gains) // 2):
         t = lqr.t0 + k * DT
         delta = rng.normal(size=12) * np.array([1e-4] * 3 + [1e-3] * 3 + [1e-4] * 3 + [1e-3] * 3)
         u = np.array([0.5, -0.3, 2.0])
 
-        def propagate(X, u, t=t):
-            h = DT / 200
-            for i in range(200):
-                r_f = X[6:9] - X[:3]
-                a_o = sliding_acceleration(pinch, params, r_f,
-                                           relative_velocity(X[3:6], X[9:12], r_f), mass)
-                X = X + h * np.concatenate([X[3:6], a_o, X[9:12],
-                                            hand_acc.value(t + i * h)[:, 0] + u])
-            return X
-
-        base = propagate(nominal.state(t), np.zeros(3))
-        moved = propagate(nominal.state(t) + delta, u)
+        base, _ = _euler(thesis_plan, pinch, nominal.state(t), t, np.zeros(3), 200, DT / 200)
+        moved, _ = _euler(thesis_plan, pinch, nominal.state(t) + delta, t, u, 200, DT / 200)
         predicted = lqr.A[k] @ delta + lqr.B[k] @ u
         # The object's velocity deviation is what the model is for (the rest is kinematics).
         np.testing.assert_allclose((moved - base)[3:6], predicted[3:6],

@@ -394,21 +394,29 @@ class SlideFeedback(LeafSystem):
         fresh = bool(fresh and hand is not None and np.all(np.isfinite(pose)))
         return t_meas, pose, hand, fresh
 
-    def _lqr_acceleration(self, x, t, t_meas, new_sample, pose, hand_now,
-                          hand_rate) -> np.ndarray:
-        """-K(t) [z_hat, h] at tick t (world axes): h the hand's deviation from the plan
-        (encoders, exact enough to be an input), z_hat the Kalman estimate of the object's
-        deviation and of a bias on its acceleration (the friction's mismatch, a random
-        walk), updated in ``x``. The prediction is the LQR's own discretised model; the
-        measurement each new vision sample's object pose (noise ``estimate_noise``,
-        angles over ``angle_length``). Differentiating vision for the object's velocity,
-        as the PD does, fed millimetre jumps through the LQR's velocity gains (tens of
-        m/s^2 on the analytic model with 0.2 mm of noise); the filter's velocity comes
-        from the model and the hand instead. It runs on the LQR's active ticks, one
-        contiguous run in every plan checked (the first regrasps'; small corrections
-        have none and keep the PD)."""
-        gains, nominal, shift = self._lqr
+    def _lqr_tick(self, t: float) -> int | None:
+        """The TVLQR's tick index at station time t, or None where it does not act (no
+        LQR, outside the planned slide, or below the speed floor: the PD acts)."""
+        if self._lqr is None or not self._slide[0] <= t <= self._slide[1]:
+            return None
+        gains, _, shift = self._lqr
         k = gains.index(t - shift)
+        return k if gains.active[k] else None
+
+    def _lqr_acceleration(self, x, k, t, t_meas, new_sample, pose, hand_now,
+                          hand_rate) -> np.ndarray:
+        """-K_k [z_hat, h] at the TVLQR's tick k, station time t (world axes): h the
+        hand's deviation from the plan (encoders, exact enough to be an input), z_hat the
+        Kalman estimate of the object's deviation and of a bias on its acceleration (the
+        friction's mismatch, a random walk), updated in ``x``. The prediction is the
+        LQR's own discretised model; the measurement each new vision sample's object pose
+        (noise ``estimate_noise``, angles over ``angle_length``). Differentiating vision
+        for the object's velocity, as the PD does, fed millimetre jumps through the LQR's
+        velocity gains (tens of m/s^2 on the analytic model with 0.2 mm of noise); the
+        filter's velocity comes from the model and the hand instead. It runs on the LQR's
+        active ticks, one contiguous run in every plan checked (the first regrasps';
+        small corrections have none and keep the PD)."""
+        gains, nominal, shift = self._lqr
         hand = np.concatenate([hand_now, hand_rate]) - nominal.hand_state(t - shift)
         hand[2] = _wrap(hand[2])
         if x[FEEDBACK_STATE["kf_on"]] < 0.5:
@@ -530,9 +538,9 @@ class SlideFeedback(LeafSystem):
             if pre_slide and not cfg.hold_in_sticking:
                 a_world = np.zeros(3)
             else:
-                if (self._lqr is not None and self._slide[0] <= t <= self._slide[1]
-                        and self._lqr[0].active[self._lqr[0].index(t - self._lqr[2])]):
-                    a_world = self._lqr_acceleration(x, t, t_meas, new_sample, pose,
+                k = self._lqr_tick(t)
+                if k is not None:
+                    a_world = self._lqr_acceleration(x, k, t, t_meas, new_sample, pose,
                                                      hand_now, jac @ qd146)
                 else:
                     a_body = self._kp * e + self._kd * edot

@@ -122,23 +122,30 @@ class NominalMotion:
         return np.concatenate([self._parts[2].value(t)[:, 0], self._parts[3].value(t)[:, 0]])
 
 
-def _linearise(pinch, params, mass, X, speed_floor, ell, v_start):
-    """A_c (12 x 12) of the sliding dynamics at X (B_c is constant) and the decay rates
-    of the relative velocity with the hand held (eigenvalues of -d a_o / d v) [1/s]."""
+def _relative_velocity_of(X: np.ndarray) -> np.ndarray:
+    return relative_velocity(X[3:6], X[9:12], X[6:9] - X[0:3])
+
+
+def _linearise(pinch, params, mass, X, speed_floor, ell, X_ahead):
+    """A_c (12 x 12) of the sliding dynamics at X (B_c is constant), the decay rates
+    of the relative velocity with the hand held (eigenvalues of -d a_o / d v) [1/s] and
+    the relative speed; ``X_ahead()`` gives the state a little later (the direction the
+    slip starts along when the relative velocity at X is zero)."""
     r_f = X[6:9] - X[0:3]
-    v = relative_velocity(X[3:6], X[9:12], r_f)
+    v = _relative_velocity_of(X)
     speed = math.sqrt(v[0] ** 2 + v[1] ** 2 + (ell * v[2]) ** 2)
-    start_speed = math.sqrt(v_start[0] ** 2 + v_start[1] ** 2 + (ell * v_start[2]) ** 2)
     A = np.zeros((12, 12))
     A[0:3, 3:6] = np.eye(3)
     A[6:9, 9:12] = np.eye(3)
-    if speed == 0.0 and start_speed == 0.0:
-        # No relative motion planned here at all: no friction direction to linearise
-        # about (the tick is inactive; the object's rows are left free).
-        return A, np.zeros(3), 0.0
     if speed == 0.0:
+        v_start = _relative_velocity_of(X_ahead())
+        start_speed = math.sqrt(v_start[0] ** 2 + v_start[1] ** 2 + (ell * v_start[2]) ** 2)
+        if start_speed == 0.0:
+            # No relative motion planned here at all: no friction direction to linearise
+            # about (the tick is inactive; the object's rows are left free).
+            return A, np.zeros(3), 0.0
         # At rest relative to the object (the slide's first tick): the friction's
-        # direction is the one the slip starts along, taken from ``v_start``.
+        # direction is the one the slip starts along.
         v_lin = v_start * (speed_floor / start_speed)
     else:
         v_lin = v * (speed_floor / speed) if speed < speed_floor else v
@@ -204,8 +211,8 @@ def design_slide_lqr(nominal: NominalMotion, params: PinchGraspParams,
                      effort: float, angle_length: float, terminal_weight: float,
                      speed_floor: float) -> SlideLQR:
     """The slide's TVLQR gains (module docstring) for the plan's object and hand motion
-    ``nominal`` (plan clock), its planned slide ``slide`` = (T1, T1 + T2) and the controller period
-    ``dt``; ``params.mu`` is the planner's friction."""
+    ``nominal`` (plan clock), its planned slide ``slide`` = (T1, T1 + T2) and the
+    controller period ``dt``; ``params.mu`` is the planner's friction."""
     for name, value in (("dt", dt), ("error_scale", error_scale), ("effort", effort),
                         ("angle_length", angle_length), ("speed_floor", speed_floor)):
         check_positive(name, value)
@@ -227,9 +234,8 @@ def design_slide_lqr(nominal: NominalMotion, params: PinchGraspParams,
     A_d, B_d, Q, rates, speeds = [], [], [], [], []
     for t in times[:-1]:
         X = nominal.state(t)
-        ahead = nominal.state(min(t + 0.5 * dt, t2))
-        v_start = relative_velocity(ahead[3:6], ahead[9:12], ahead[6:9] - ahead[0:3])
-        A_c, rate, speed = _linearise(pinch, params, mass, X, speed_floor, ell, v_start)
+        A_c, rate, speed = _linearise(pinch, params, mass, X, speed_floor, ell,
+                                      lambda t=t: nominal.state(min(t + 0.5 * dt, t2)))
         speeds.append(speed)
         block = np.zeros((15, 15))
         block[:12, :12] = A_c * dt
