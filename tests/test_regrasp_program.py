@@ -276,3 +276,27 @@ def test_slide_ending_at_a_break_sticks_instead_of_creeping():
     sticks = [t for t, what in sim.events if what.startswith("stick")]
     assert sticks and abs(sticks[-1] - t12) < 1e-6, sim.events
     assert sim.success, sim.reason
+
+
+def test_motion_leaving_the_reach_between_samples_is_a_failed_validation(thesis_plan,
+                                                                         thesis_problem):
+    """A decision vector whose dense motion leaves the arm's reach (the object parked
+    5 m away at the end) is refused as a failed validation naming the reach, not a crash
+    of the joint spline's inverse kinematics (it once was, with time_weight = 0)."""
+    from planning.pinch.regrasp_program import _built
+
+    z = np.array(thesis_plan.decision_variables, float)
+    plan, failure = _built(thesis_problem, z, knot_dt=2e-3, **_plan_base(thesis_plan))
+    assert plan is not None and failure is None
+    z[12] += 5.0  # q_o(T_total) x
+    plan, failure = _built(thesis_problem, z, knot_dt=2e-3, **_plan_base(thesis_plan))
+    assert plan is None and not failure.valid
+    assert "leaves the arm's reach" in failure.failures[0]
+    assert "out of the arm's reach" in failure.failures[0]
+
+
+def _plan_base(plan):
+    return dict(r_init=plan.r_init, r_goal=plan.r_goal, params=plan.params, limits=plan.limits,
+                solver=plan.solver, solver_status=plan.solver_status,
+                solve_time=plan.solve_time, constraint_residuals=plan.constraint_residuals,
+                decision_variables=plan.decision_variables, slide_bulge=plan.slide_bulge)

@@ -65,7 +65,7 @@ from drake_slide.planar_dynamics import relative_to_world
 from drake_slide.units import wrap_angle
 from planning.pinch.arm3r import Arm3R
 from planning.pinch.gauge_batch import GaugeRows
-from planning.pinch.plan import DynamicRegraspPlan, hermite
+from planning.pinch.plan import DynamicRegraspPlan, PlanValidation, hermite
 
 __all__ = [
     "PlannerConfig",
@@ -1260,17 +1260,21 @@ def plan_dynamic_regrasp(
                     solver_status=status + "; robust solve: " + status_r)
     res["slip_margin"] = margin
     base["solve_time"] = elapsed
-    plan = build_plan(problem, z, knot_dt=knot_dt, **base)
-    plan.reason = (f"solved by {config.solver} in {elapsed:.3f} s ({evaluations} evaluations); "
-                   f"slip margin {margin:.2f}")
-    if validate:
+    plan, unreachable = _built(problem, z, knot_dt=knot_dt, **base)
+    if plan is not None:
+        plan.reason = (f"solved by {config.solver} in {elapsed:.3f} s ({evaluations} "
+                       f"evaluations); slip margin {margin:.2f}")
+    if validate or plan is None:
         from planning.pinch.validation import validate_plan
 
-        t0 = time.perf_counter()
-        plan.validation = validate_plan(
-            plan, joint_margins=exact_joint_margins(problem, plan.decision_variables))
-        stats["stage_times"]["validation"] = time.perf_counter() - t0
-        if not plan.validation.valid and refine:
+        if plan is None:
+            validation = unreachable
+        else:
+            t0 = time.perf_counter()
+            validation = plan.validation = validate_plan(
+                plan, joint_margins=exact_joint_margins(problem, plan.decision_variables))
+            stats["stage_times"]["validation"] = time.perf_counter() - t0
+        if not validation.valid and refine:
             # Constraints hold at the samples but not everywhere: re-solve once with twice
             # the samples, starting from this solution.
             finer = dataclasses.replace(
@@ -1278,15 +1282,15 @@ def plan_dynamic_regrasp(
                 n_slide_nodes=2 * config.n_slide_nodes,
             )
             t0 = time.perf_counter()
-            out = _refined(problem, finer, z, elapsed, knot_dt, base, plan.validation, stats)
+            out = _refined(problem, finer, z, elapsed, knot_dt, base, validation, stats)
             stats["stage_times"]["refine"] = time.perf_counter() - t0
             return record(out)
-        if not plan.validation.valid:
+        if not validation.valid:
             return record(DynamicRegraspPlan(
                 success=False,
-                reason="plan failed validation: " + "; ".join(plan.validation.failures),
+                reason="plan failed validation: " + "; ".join(validation.failures),
                 phase_times=np.zeros(3), q_object=None, q_hand=None, r_f_B=None, joint_q=None,
-                validation=plan.validation, **base,
+                validation=validation, **base,
             ))
     return record(plan)
 
@@ -1415,7 +1419,10 @@ def _refined(problem, config, z, elapsed, knot_dt, base, first_validation, stats
                     if k not in ("utilisation", "slip_margin") and v > config.feasibility_tolerance]
         if failures:
             continue
-        plan = build_plan(finer, zr, knot_dt=knot_dt, **base)
+        plan, unreachable = _built(finer, zr, knot_dt=knot_dt, **base)
+        if plan is None:
+            first_validation = unreachable
+            continue
         plan.validation = validate_plan(
             plan, joint_margins=exact_joint_margins(finer, plan.decision_variables))
         if plan.validation.valid:
@@ -1470,6 +1477,20 @@ def dense_motion(problem: RegraspProblem, z: np.ndarray, t: np.ndarray):
         if tau.size:
             out[key][in2] = _chebyshev_interpolate(problem.tau, getattr(ph2, key), tau)
     return out
+
+
+def _built(problem: RegraspProblem, z: np.ndarray, *, knot_dt: float, **base):
+    """(build_plan(...), None), or (None, a failed PlanValidation) when the hand motion
+    leaves the arm's reach between the optimiser's samples (the inverse kinematics of the
+    dense joint trajectory refuses it; seen once, with time_weight = 0, on a slide whose
+    object spun through 10 rad). Treated like a failed validation: refined or refused."""
+    try:
+        return build_plan(problem, z, knot_dt=knot_dt, **base), None
+    except ValueError as err:
+        return None, PlanValidation(
+            valid=False, failures=[f"between the optimiser's samples the hand motion leaves "
+                                   f"the arm's reach: {err}"],
+            final_error=np.full(3, np.nan), joint_limit_margin={}, sticking_held=False)
 
 
 def build_plan(problem: RegraspProblem, z: np.ndarray, *, knot_dt: float,
