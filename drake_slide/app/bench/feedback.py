@@ -10,8 +10,8 @@ same-run baseline is the CAF's per-tick work for one body (a sample added, the
 quadratic refitted, a pose predicted: ``ConstantAccelerationFilter``), which the 500 Hz
 loop already affords. The pure law (``SlideFeedback.step`` on arrays) is an extra.
 ``slide_feedback.tick_tvlqr`` is the same tick with ``law: tvlqr`` (the Kalman update of
-the 15-state estimate and the gains, :mod:`hardware_sim.pinch.slide_lqr`) in the middle
-of the thesis plan's slide.
+the 9-state estimate, object deviation and acceleration bias, and the gains of
+:mod:`hardware_sim.pinch.slide_lqr`) in the middle of the thesis plan's slide.
 """
 
 from __future__ import annotations
