@@ -168,3 +168,31 @@ def test_generator_draws_only_grasps_the_planner_accepts(thesis_problem):
     assert not grasp_allowed(np.array([0.0037, 0.0278]), params, 1.0)
     with pytest.raises(ValueError, match="pad off the"):
         thesis_problem._check_grasp("r_init", np.array([0.0037, 0.0278, 3.0]))
+
+
+# Feasible-by-construction problem 9 of the seed-0 set (planning.pinch.feasible_problems):
+# its first solve from the best heuristic guess stalls for ~700 evaluations at a
+# utilisation of ~680 x the rate limits with SNOPT's default elastic weight.
+STALLING_INIT = [-0.000912491954637551, -0.004812298057962648, 4.648360897670906]
+STALLING_GOAL = [-0.0011372654845819541, -0.006685682647111731, 4.5520782194549705]
+
+
+def test_elastic_weight_reaches_snopt_and_ends_the_stall_sooner():
+    """After 15 major iterations the default weight is still at ~682 x the limits (s), the
+    weight of 100 at ~197 x (measured): the option is passed, and it is why it is set."""
+    from planning.pinch.regrasp_program import _solve_once
+
+    utilisation = {}
+    for weight in (0.0, 100.0):
+        problem = RegraspProblem(STALLING_INIT, STALLING_GOAL, params=PinchGraspParams(),
+                                 arm=Arm3R(), config=PlannerConfig(snopt_elastic_weight=weight))
+        x, _, _, _ = _solve_once(problem, problem.initial_guess(), iterations=15)
+        utilisation[weight] = float(x[15])
+    assert utilisation[0.0] > 500.0
+    assert utilisation[100.0] < 0.5 * utilisation[0.0]
+
+
+@pytest.mark.parametrize("weight", [-1.0, float("nan"), float("inf")])
+def test_bad_elastic_weight_is_refused(weight):
+    with pytest.raises(ValueError, match="snopt_elastic_weight"):
+        PlannerConfig(snopt_elastic_weight=weight)

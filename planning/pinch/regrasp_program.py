@@ -176,6 +176,15 @@ class PlannerConfig:
     regularisation: float = 0.0
     # SNOPT "Scale option" (0: none; 1, 2 measured no faster here).
     snopt_scale_option: int = 0
+    # SNOPT "Elastic weight" (0: SNOPT's default): the weight of the linearised
+    # constraints' infeasibility in the QP subproblems once they are infeasible (elastic
+    # mode, where the slow first solves stall out of reach). Measured on the 50 feasible
+    # problems (plans with validation): 1000 cut the evaluations' p95 1670 -> 1082 and
+    # median 455 -> 428 but lost problem 24 (49/50); 100 kept 50/50 with median 390, p95
+    # 1800; the thesis plan and 9 of 10 replans are unchanged by either; random20 19/20
+    # with 100 (14 solved, 1 lost), 20/20 with 1000 but its median evaluations 680 ->
+    # 1069. No consistent gain: SNOPT's default is kept.
+    snopt_elastic_weight: float = 0.0
     # Rate limits as one row s^2 - (value / lim)^2 >= 0 per sample (see program_rows)
     # instead of two linear ones.
     squared_rate_rows: bool = False
@@ -201,6 +210,7 @@ class PlannerConfig:
             if not isinstance(value, int) or value < 0:
                 raise ValueError(f"{name} = {value!r} breaks 'an integer >= 0'")
         check_in_range("limit_scale", self.limit_scale, 0.1, 1.0)
+        check_in_range("snopt_elastic_weight", self.snopt_elastic_weight, 0.0)
         check_in_range("min_phase_time", self.min_phase_time, 0.001, self.max_phase_time)
         bulge = as_float_array("slide_bulge", self.slide_bulge, (2,))
         if np.hypot(*bulge) > MAX_SLIDE_BULGE:
@@ -1040,6 +1050,9 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
                           cfg.optimality_tolerance)
         if cfg.snopt_scale_option:
             options.SetOption(solver.solver_id(), "Scale option", cfg.snopt_scale_option)
+        if cfg.snopt_elastic_weight > 0:
+            options.SetOption(solver.solver_id(), "Elastic weight",
+                              float(cfg.snopt_elastic_weight))
     else:
         solver = IpoptSolver()
         options.SetOption(solver.solver_id(), "max_iter", iterations)
