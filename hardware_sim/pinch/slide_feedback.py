@@ -157,6 +157,40 @@ def _inverse3(m) -> np.ndarray:
                      [co[2], b * g - a * h, a * e - b * d]]) / det
 
 
+def _saturated(u, a_ref, v_ref, dqd, dt, limits, x) -> np.ndarray:
+    """The correction u scaled (and, where the plan itself is beyond a limit, clipped) so
+    that the total acceleration and next tick's total velocity keep the Table 4.1 limits
+    (``limits`` = (a_min, a_max, v_min, v_max) as lists); a changed u counts a saturated
+    tick in x. Plain floats: the numpy version of the same arithmetic cost ~4x as much
+    (39 against 11 us measured), for three joints."""
+    a_min, a_max, v_min, v_max = limits
+    lows, highs = [], []
+    for j, (ar, vr, vd) in enumerate(zip(a_ref.tolist(), v_ref.tolist(), dqd.tolist())):
+        a_low, a_high = a_min[j] - ar, a_max[j] - ar
+        low = max(a_low, (v_min[j] - vr - vd) / dt)
+        high = min(a_high, (v_max[j] - vr - vd) / dt)
+        if low > high:
+            # The two limits conflict (the velocity is already beyond its limit): keep the
+            # acceleration limit and brake as hard as it allows.
+            low = min(max(low, a_low), a_high)
+            high = low
+        lows.append(low)
+        highs.append(high)
+    # Largest scale in [0, 1] keeping low <= scale u <= high (0 is inside unless the plan
+    # itself is beyond a limit, then those joints are clipped).
+    scale = 1.0
+    values = u.tolist()
+    for ui, lo_i, hi_i in zip(values, lows, highs):
+        if ui > hi_i and hi_i >= 0.0:
+            scale = min(scale, hi_i / ui)
+        elif ui < lo_i and lo_i <= 0.0:
+            scale = min(scale, lo_i / ui)
+    clipped = [min(max(scale * ui, lo), hi) for ui, lo, hi in zip(values, lows, highs)]
+    if any(abs(c - ui) > 1e-12 for c, ui in zip(clipped, values)):
+        x[FEEDBACK_STATE["ticks_saturated"]] += 1
+    return np.array(clipped)
+
+
 def _kinematics(arm: Arm3R, q, qd):
     """Hand pose, Jacobian and Jacobian rate of the planar 3R arm in plain floats (the
     same formulas as :meth:`Arm3R.forward_kinematics`, :meth:`Arm3R.jacobian`,
@@ -205,6 +239,9 @@ class SlideFeedback(LeafSystem):
         self.config = config
         self.period = float(period)
         self.limits = ArmLimits() if limits is None else limits
+        lim = self.limits
+        self._limit_lists = tuple(np.asarray(v, float).tolist() for v in (
+            lim.acceleration_min, lim.acceleration_max, lim.velocity_min, lim.velocity_max))
         self._kp = config.natural_frequency ** 2
         self._kd = 2.0 * config.damping_ratio * config.natural_frequency
         self._alpha = self.period / (config.derivative_time_constant + self.period)
@@ -391,7 +428,8 @@ class SlideFeedback(LeafSystem):
                 hand = x[FEEDBACK_STATE["hand_prev"]]
             else:
                 hand = None
-        fresh = bool(fresh and hand is not None and np.all(np.isfinite(pose)))
+        fresh = bool(fresh and hand is not None
+                     and all(math.isfinite(v) for v in pose.tolist()))
         return t_meas, pose, hand, fresh
 
     def _lqr_tick(self, t: float) -> int | None:
@@ -586,28 +624,7 @@ class SlideFeedback(LeafSystem):
             else np.zeros(3)
         v_ref = self._ref(self._reference_dot, t_next)[self._joints] if t_next < self._t_end \
             else np.zeros(3)
-        lim = self.limits
-        a_low = lim.acceleration_min - a_ref
-        a_high = lim.acceleration_max - a_ref
-        low = np.maximum(a_low, (lim.velocity_min - v_ref - dqd) / dt)
-        high = np.minimum(a_high, (lim.velocity_max - v_ref - dqd) / dt)
-        # Where the two limits conflict (the velocity is already beyond its limit), keep
-        # the acceleration limit and brake as hard as it allows.
-        conflict = low > high
-        low = np.where(conflict, np.clip(low, a_low, a_high), low)
-        high = np.where(conflict, low, high)
-        # Largest scale in [0, 1] keeping low <= scale u <= high (0 is inside unless the
-        # plan itself is beyond a limit, then those joints are clipped).
-        scale = 1.0
-        for ui, lo_i, hi_i in zip(u, low, high):
-            if ui > hi_i and hi_i >= 0.0:
-                scale = min(scale, hi_i / ui)
-            elif ui < lo_i and lo_i <= 0.0:
-                scale = min(scale, lo_i / ui)
-        clipped = np.minimum(np.maximum(scale * u, low), high)
-        if np.any(np.abs(clipped - u) > 1e-12):
-            x[FEEDBACK_STATE["ticks_saturated"]] += 1
-        u = clipped
+        u = _saturated(u, a_ref, v_ref, dqd, dt, self._limit_lists, x)
         if self._lqr is not None:
             # The hand acceleration correction in force (the estimator's prediction input).
             x[FEEDBACK_STATE["kf_u"]] = jac @ u + jac_dot @ dqd
