@@ -181,7 +181,7 @@ class PlannerConfig:
     # mode, where the slow first solves stall out of reach). Measured on the 50 feasible
     # problems (plans with validation): 1000 cut the evaluations' p95 1670 -> 1082 and
     # median 455 -> 428 but lost problem 24 (49/50); 100 kept 50/50 with median 390, p95
-    # 1800; the thesis plan and 9 of 10 replans are unchanged by either; random20 19/20
+    # 1800; the thesis plan is unchanged by either, 10 / 9 of 10 replans; random20 19/20
     # with 100 (14 solved, 1 lost), 20/20 with 1000 but its median evaluations 680 ->
     # 1069. No consistent gain: SNOPT's default is kept.
     snopt_elastic_weight: float = 0.0
