@@ -515,8 +515,9 @@ class SlideFeedback(LeafSystem):
         in_window = self._r_plan is not None and self._window[0] <= t <= self._window[1]
         usable = False
         if in_window:
+            hand_rate = jac @ qd146
             t_meas, pose, hand, usable = self._measurement(t, x, estimate, hand_now,
-                                                           jac @ qd146)
+                                                           hand_rate)
         if usable:
             closed = x[FEEDBACK_STATE["closed"]] > 0.5
             new_sample = not closed or t_meas != x[FEEDBACK_STATE["t_last"]]
@@ -579,7 +580,7 @@ class SlideFeedback(LeafSystem):
                 k = self._lqr_tick(t)
                 if k is not None:
                     a_world = self._lqr_acceleration(x, k, t, t_meas, new_sample, pose,
-                                                     hand_now, jac @ qd146)
+                                                     hand_now, hand_rate)
                 else:
                     a_body = self._kp * e + self._kd * edot
                     a_world = np.array([c * a_body[0] - s * a_body[1],

@@ -126,6 +126,11 @@ def _relative_velocity_of(X: np.ndarray) -> np.ndarray:
     return relative_velocity(X[3:6], X[9:12], X[6:9] - X[0:3])
 
 
+def _speed(v, ell: float) -> float:
+    """Size of a relative twist with the angle scaled by the pad radius ell."""
+    return math.sqrt(v[0] ** 2 + v[1] ** 2 + (ell * v[2]) ** 2)
+
+
 def _linearise(pinch, params, mass, X, speed_floor, ell, X_ahead):
     """A_c (12 x 12) of the sliding dynamics at X (B_c is constant), the decay rates
     of the relative velocity with the hand held (eigenvalues of -d a_o / d v) [1/s] and
@@ -133,13 +138,13 @@ def _linearise(pinch, params, mass, X, speed_floor, ell, X_ahead):
     slip starts along when the relative velocity at X is zero)."""
     r_f = X[6:9] - X[0:3]
     v = _relative_velocity_of(X)
-    speed = math.sqrt(v[0] ** 2 + v[1] ** 2 + (ell * v[2]) ** 2)
+    speed = _speed(v, ell)
     A = np.zeros((12, 12))
     A[0:3, 3:6] = np.eye(3)
     A[6:9, 9:12] = np.eye(3)
     if speed == 0.0:
         v_start = _relative_velocity_of(X_ahead())
-        start_speed = math.sqrt(v_start[0] ** 2 + v_start[1] ** 2 + (ell * v_start[2]) ** 2)
+        start_speed = _speed(v_start, ell)
         if start_speed == 0.0:
             # No relative motion planned here at all: no friction direction to linearise
             # about (the tick is inactive; the object's rows are left free).
