@@ -193,6 +193,23 @@ def test_float_kinematics_match_the_arm_model():
                                    err_msg="Jacobian rate")
 
 
+def test_float_solve_matches_numpy_and_refuses_a_singular_jacobian():
+    from hardware_sim.pinch.slide_feedback import _solve3
+
+    arm = exact_arm3r()
+    rng = np.random.default_rng(6)
+    for _ in range(200):
+        # Jacobians over the arm's range (last row 1 1 1) and general matrices, every
+        # pivot order.
+        m = arm.jacobian(rng.uniform(-2.5, 2.5, 3)) if rng.random() < 0.5 else \
+            rng.normal(size=(3, 3))
+        b = rng.normal(size=3)
+        np.testing.assert_allclose(_solve3(m.tolist(), b.tolist()), np.linalg.solve(m, b),
+                                   rtol=1e-9, atol=1e-12)
+    with pytest.raises(np.linalg.LinAlgError):
+        _solve3([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [1.0, 1.0, 1.0]], [1.0, 2.0, 3.0])
+
+
 def test_a_new_plan_starts_without_the_old_correction():
     # The executor starts the next reference from the command in force (the old
     # reference plus the correction), so the feedback must not add that correction a

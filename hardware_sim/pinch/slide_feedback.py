@@ -143,10 +143,52 @@ def _wrap(angle: float) -> float:
     return math.remainder(angle, 2.0 * math.pi)
 
 
+# The tick works on 3-vectors as Python floats: numpy's per-call overhead (1-20 us a call,
+# ~150 calls a tick) was most of the tick's cost, the arithmetic itself being a few hundred
+# flops. The TVLQR's 9-state estimator keeps numpy (9 x 9 products). Measured against the
+# numpy version (24 Dec, same run, the whole tick through Drake): PD 169 -> 91 us, TVLQR
+# 253 -> 184 us; the same to round-off (states within 2e-13 relative over 400 ticks, the
+# station's first regrasps at mu 0.13 / 0.17 / 0.21 within 1e-11 mm, both laws), not
+# bit for bit (numpy's small products and LAPACK's solve round differently).
+def _mv(m, v) -> list:
+    """m v for a 3 x 3 m (rows of floats) and a 3-vector v, as a list."""
+    v0, v1, v2 = v
+    return [r[0] * v0 + r[1] * v1 + r[2] * v2 for r in m]
+
+
+def _solve3(m, b) -> list:
+    """x with m x = b for a 3 x 3 m (rows of floats): Gaussian elimination with partial
+    pivoting, unrolled in floats (~2 us; ``numpy.linalg.solve`` ~20 us of call overhead).
+    Raises numpy's LinAlgError for a singular m, as that did."""
+    r0, r1, r2 = (list(m[0]) + [b[0]], list(m[1]) + [b[1]], list(m[2]) + [b[2]])
+    # column 0
+    if abs(r1[0]) > abs(r0[0]) and abs(r1[0]) >= abs(r2[0]):
+        r0, r1 = r1, r0
+    elif abs(r2[0]) > abs(r0[0]):
+        r0, r2 = r2, r0
+    if r0[0] == 0.0:
+        raise np.linalg.LinAlgError("singular 3 x 3 matrix")
+    f1, f2 = r1[0] / r0[0], r2[0] / r0[0]
+    r1 = [0.0, r1[1] - f1 * r0[1], r1[2] - f1 * r0[2], r1[3] - f1 * r0[3]]
+    r2 = [0.0, r2[1] - f2 * r0[1], r2[2] - f2 * r0[2], r2[3] - f2 * r0[3]]
+    # column 1
+    if abs(r2[1]) > abs(r1[1]):
+        r1, r2 = r2, r1
+    if r1[1] == 0.0:
+        raise np.linalg.LinAlgError("singular 3 x 3 matrix")
+    f2 = r2[1] / r1[1]
+    d2, b2 = r2[2] - f2 * r1[2], r2[3] - f2 * r1[3]
+    if d2 == 0.0:
+        raise np.linalg.LinAlgError("singular 3 x 3 matrix")
+    x2 = b2 / d2
+    x1 = (r1[3] - r1[2] * x2) / r1[1]
+    x0 = (r0[3] - r0[1] * x1 - r0[2] * x2) / r0[0]
+    return [x0, x1, x2]
+
+
 def _inverse3(m) -> np.ndarray:
     """The inverse of a 3 x 3 matrix by its adjugate, in Python floats: ~5 us where
-    ``numpy.linalg.solve`` costs ~20 us of call overhead (the estimator's update; the
-    Jacobian solve keeps numpy's, so the PD's runs stay bit for bit those measured)."""
+    ``numpy.linalg.inv`` costs ~20 us of call overhead (the estimator's update)."""
     (a, b, c), (d, e, f), (g, h, i) = m.tolist()
     co = (e * i - f * h, f * g - d * i, d * h - e * g)
     det = a * co[0] + b * co[1] + c * co[2]
@@ -157,15 +199,14 @@ def _inverse3(m) -> np.ndarray:
                      [co[2], b * g - a * h, a * e - b * d]]) / det
 
 
-def _saturated(u, a_ref, v_ref, dqd, dt, limits, x) -> np.ndarray:
+def _saturated(u, a_ref, v_ref, dqd, dt, limits, x) -> list:
     """The correction u scaled (and, where the plan itself is beyond a limit, clipped) so
     that the total acceleration and next tick's total velocity keep the Table 4.1 limits
-    (``limits`` = (a_min, a_max, v_min, v_max) as lists); a changed u counts a saturated
-    tick in x. Plain floats: the numpy version of the same arithmetic cost ~4x as much
-    (39 against 11 us measured), for three joints."""
+    (``limits`` = (a_min, a_max, v_min, v_max) as lists; u, a_ref, v_ref, dqd 3-sequences
+    of floats); a changed u counts a saturated tick in x. Returns a list."""
     a_min, a_max, v_min, v_max = limits
     lows, highs = [], []
-    for j, (ar, vr, vd) in enumerate(zip(a_ref.tolist(), v_ref.tolist(), dqd.tolist())):
+    for j, (ar, vr, vd) in enumerate(zip(a_ref, v_ref, dqd)):
         a_low, a_high = a_min[j] - ar, a_max[j] - ar
         low = max(a_low, (v_min[j] - vr - vd) / dt)
         high = min(a_high, (v_max[j] - vr - vd) / dt)
@@ -179,7 +220,7 @@ def _saturated(u, a_ref, v_ref, dqd, dt, limits, x) -> np.ndarray:
     # Largest scale in [0, 1] keeping low <= scale u <= high (0 is inside unless the plan
     # itself is beyond a limit, then those joints are clipped).
     scale = 1.0
-    values = u.tolist()
+    values = list(u)
     for ui, lo_i, hi_i in zip(values, lows, highs):
         if ui > hi_i and hi_i >= 0.0:
             scale = min(scale, hi_i / ui)
@@ -188,35 +229,40 @@ def _saturated(u, a_ref, v_ref, dqd, dt, limits, x) -> np.ndarray:
     clipped = [min(max(scale * ui, lo), hi) for ui, lo, hi in zip(values, lows, highs)]
     if any(abs(c - ui) > 1e-12 for c, ui in zip(clipped, values)):
         x[FEEDBACK_STATE["ticks_saturated"]] += 1
-    return np.array(clipped)
+    return clipped
 
 
-def _kinematics(arm: Arm3R, q, qd):
+def _arm_constants(arm: Arm3R) -> tuple:
+    """The planar 3R arm's numbers as floats, for :func:`_kinematics`."""
+    off = [float(v) for v in arm.joint_offsets]
+    return (float(arm.base_angle + off[0]), off[1], off[2],
+            *(float(v) for v in arm.link_lengths), float(arm.base_xy[0]),
+            float(arm.base_xy[1]), float(arm.finger_frame_angle))
+
+
+def _kinematics(arm: Arm3R, q, qd, constants: tuple | None = None):
     """Hand pose, Jacobian and Jacobian rate of the planar 3R arm in plain floats (the
     same formulas as :meth:`Arm3R.forward_kinematics`, :meth:`Arm3R.jacobian`,
-    :meth:`Arm3R.jacobian_dot`; numpy's per-call overhead dominates at 3 x 3)."""
-    off = arm.joint_offsets
-    l1, l2, l3 = (float(v) for v in arm.link_lengths)
-    p1 = float(q[0]) + float(arm.base_angle + off[0])
-    p12 = p1 + float(q[1]) + float(off[1])
-    p123 = p12 + float(q[2]) + float(off[2])
+    :meth:`Arm3R.jacobian_dot`; numpy's per-call overhead dominates at 3 x 3): a list
+    and two 3 x 3 lists of rows. ``constants`` is :func:`_arm_constants` of the arm."""
+    o1, o2, o3, l1, l2, l3, bx, by, finger = constants or _arm_constants(arm)
+    p1 = float(q[0]) + o1
+    p12 = p1 + float(q[1]) + o2
+    p123 = p12 + float(q[2]) + o3
     c1, c12, c123 = math.cos(p1), math.cos(p12), math.cos(p123)
     s1, s12, s123 = math.sin(p1), math.sin(p12), math.sin(p123)
-    pose = np.array([float(arm.base_xy[0]) + l1 * c1 + l2 * c12 + l3 * c123,
-                     float(arm.base_xy[1]) + l1 * s1 + l2 * s12 + l3 * s123,
-                     p123 + float(arm.finger_frame_angle)])
-    jac = np.array([[-l1 * s1 - l2 * s12 - l3 * s123, -l2 * s12 - l3 * s123, -l3 * s123],
-                    [l1 * c1 + l2 * c12 + l3 * c123, l2 * c12 + l3 * c123, l3 * c123],
-                    [1.0, 1.0, 1.0]])
+    pose = [bx + l1 * c1 + l2 * c12 + l3 * c123, by + l1 * s1 + l2 * s12 + l3 * s123,
+            p123 + finger]
+    jac = [[-l1 * s1 - l2 * s12 - l3 * s123, -l2 * s12 - l3 * s123, -l3 * s123],
+           [l1 * c1 + l2 * c12 + l3 * c123, l2 * c12 + l3 * c123, l3 * c123],
+           [1.0, 1.0, 1.0]]
     w1 = float(qd[0])
     w12 = w1 + float(qd[1])
     w123 = w12 + float(qd[2])
     a1, a12, a123 = l1 * w1, l2 * w12, l3 * w123
-    jac_dot = np.array([[-a1 * c1 - a12 * c12 - a123 * c123, -a12 * c12 - a123 * c123,
-                         -a123 * c123],
-                        [-a1 * s1 - a12 * s12 - a123 * s123, -a12 * s12 - a123 * s123,
-                         -a123 * s123],
-                        [0.0, 0.0, 0.0]])
+    jac_dot = [[-a1 * c1 - a12 * c12 - a123 * c123, -a12 * c12 - a123 * c123, -a123 * c123],
+               [-a1 * s1 - a12 * s12 - a123 * s123, -a12 * s12 - a123 * s123, -a123 * s123],
+               [0.0, 0.0, 0.0]]
     return pose, jac, jac_dot
 
 
@@ -236,6 +282,7 @@ class SlideFeedback(LeafSystem):
         if not period > 0:
             raise ValueError(f"period = {period} breaks 'period > 0'")
         self.arm = arm
+        self._arm_consts = _arm_constants(arm)
         self.config = config
         self.period = float(period)
         self.limits = ArmLimits() if limits is None else limits
@@ -261,7 +308,7 @@ class SlideFeedback(LeafSystem):
         self._kf_noise = np.diag([0.0] * 3 + [_KF_ACCELERATION_NOISE ** 2 * self.period] * 3
                                  + [_KF_BIAS_NOISE ** 2 * self.period] * 3)
         self._prior = (config.estimate_noise / config.friction_scale_prior_std) ** 2
-        self._weights = np.array([1.0, 1.0, config.angle_length])
+        self._weights = (1.0, 1.0, float(config.angle_length))
         self.wam_state_input = self.DeclareVectorInputPort("wam_state", 14)
         self.estimate_input = self.DeclareVectorInputPort("object_estimate", ESTIMATE_SIZE)
         self._state = self.DeclareDiscreteState(BasicVector(np.zeros(_STATE_SIZE)))
@@ -328,7 +375,8 @@ class SlideFeedback(LeafSystem):
             q_dot = q_object.derivative(1)
             t1 = start + q_object.start_time()
             self._object = (q_object, q_object.derivative(2), shift,
-                            q_object.value(t1)[:, 0], q_dot.value(t1)[:, 0], t_plan0 + start)
+                            q_object.value(t1)[:, 0].tolist(), q_dot.value(t1)[:, 0].tolist(),
+                            float(t_plan0 + start))
         if self.config.law == "tvlqr" and end > start:
             if q_object is None or q_hand is None or params is None:
                 raise ValueError("feedback.law = 'tvlqr' needs the plan's q_object, q_hand "
@@ -399,25 +447,26 @@ class SlideFeedback(LeafSystem):
         """(time, object pose [x, y, yaw], hand pose at that time, fresh) of the newest
         usable measurement: the raw motion-capture sample (``use_raw_vision``; its time is
         the arrival time minus the mean transport delay, the hand moved back to it with
-        the encoder velocity) or the CAF prediction at its tick (hand at that tick)."""
+        the encoder velocity) or the CAF prediction at its tick (hand at that tick).
+        ``estimate`` is a list; poses are lists."""
         cfg = self.config
         if cfg.use_raw_vision:
             if cfg.vision_stamp == "frame_counter" and x[FEEDBACK_STATE["have_offset"]] > 0.5:
-                t_meas = (float(estimate[ESTIMATE_LAYOUT["raw_index"]]) / cfg.vision_frame_rate
-                          + x[FEEDBACK_STATE["clock_offset"]])
+                t_meas = (estimate[ESTIMATE_LAYOUT["raw_index"]] / cfg.vision_frame_rate
+                          + float(x[FEEDBACK_STATE["clock_offset"]]))
             else:
-                t_meas = float(estimate[ESTIMATE_LAYOUT["raw_t_arrival"]]) - cfg.vision_delay
+                t_meas = estimate[ESTIMATE_LAYOUT["raw_t_arrival"]] - cfg.vision_delay
             raw = estimate[ESTIMATE_LAYOUT["raw_pose"]]
-            pose = np.array([raw[0], raw[1], raw[5]])
+            pose = [raw[0], raw[1], raw[5]]
             age = t - t_meas
-            hand = hand_now - hand_rate * age
+            hand = [h - r * age for h, r in zip(hand_now, hand_rate)]
             fresh = math.isfinite(age) and 0.0 <= age + cfg.vision_delay and \
                 age <= cfg.max_estimate_age
         else:
-            t_meas = float(estimate[ESTIMATE_LAYOUT["t_query"]])
+            t_meas = estimate[ESTIMATE_LAYOUT["t_query"]]
             caf = estimate[ESTIMATE_LAYOUT["pose"]]
-            pose = np.array([caf[0], caf[1], caf[5]])
-            age = float(estimate[ESTIMATE_LAYOUT["age"]])
+            pose = [caf[0], caf[1], caf[5]]
+            age = estimate[ESTIMATE_LAYOUT["age"]]
             fresh = (estimate[ESTIMATE_LAYOUT["stale"]] < 0.5 and math.isfinite(age)
                      and age <= cfg.max_estimate_age)
             # Drake runs the filter's (unrestricted) update before this (discrete) one at
@@ -425,11 +474,10 @@ class SlideFeedback(LeafSystem):
             if abs(t_meas - t) < 1e-9:
                 hand = hand_now
             elif abs(t_meas - (t - self.period)) < 1e-9 and x[FEEDBACK_STATE["have_prev"]] > 0.5:
-                hand = x[FEEDBACK_STATE["hand_prev"]]
+                hand = x[FEEDBACK_STATE["hand_prev"]].tolist()
             else:
                 hand = None
-        fresh = bool(fresh and hand is not None
-                     and all(math.isfinite(v) for v in pose.tolist()))
+        fresh = bool(fresh and hand is not None and all(math.isfinite(v) for v in pose))
         return t_meas, pose, hand, fresh
 
     def _lqr_tick(self, t: float) -> int | None:
@@ -442,7 +490,7 @@ class SlideFeedback(LeafSystem):
         return k if gains.active[k] else None
 
     def _lqr_acceleration(self, x, k, t, t_meas, new_sample, pose, hand_now,
-                          hand_rate) -> np.ndarray:
+                          hand_rate) -> list:
         """-K_k [z_hat, h] at the TVLQR's tick k, station time t (world axes): h the
         hand's deviation from the plan (encoders, exact enough to be an input), z_hat the
         Kalman estimate of the object's deviation and of a bias on its acceleration (the
@@ -455,7 +503,8 @@ class SlideFeedback(LeafSystem):
         active ticks, one contiguous run in every plan checked (the first regrasps';
         small corrections have none and keep the PD)."""
         gains, nominal, shift = self._lqr
-        hand = np.concatenate([hand_now, hand_rate]) - nominal.hand_state(t - shift)
+        planned = nominal.hand_state(t - shift).tolist()
+        hand = [a - b for a, b in zip(hand_now + hand_rate, planned)]
         hand[2] = _wrap(hand[2])
         if x[FEEDBACK_STATE["kf_on"]] < 0.5:
             z = np.zeros(9)
@@ -471,8 +520,10 @@ class SlideFeedback(LeafSystem):
             z[:6] += gains.estimator_G[k_prev] @ x[FEEDBACK_STATE["kf_hu"]]
             P = F @ P @ F.T + self._kf_noise
         if new_sample:
-            innovation = pose - nominal.object_pose(t_meas - shift) - z[:3]
-            innovation[2] = _wrap(innovation[2])
+            o = nominal.object_pose(t_meas - shift).tolist()
+            zl = z[:3].tolist()
+            innovation = [pose[0] - o[0] - zl[0], pose[1] - o[1] - zl[1],
+                          _wrap(pose[2] - o[2] - zl[2])]
             gain = P[:, :3] @ _inverse3(P[:3, :3] + self._kf_vision)
             z = z + gain @ innovation
             P = P - gain @ P[:3, :]
@@ -480,8 +531,7 @@ class SlideFeedback(LeafSystem):
         x[FEEDBACK_STATE["kf_z"]] = z
         x[FEEDBACK_STATE["kf_P"]] = P.ravel()
         x[FEEDBACK_STATE["kf_h"]] = hand
-        K = gains.gains[k]
-        return -(K[:, :6] @ z[:6] + K[:, 6:] @ hand)
+        return (-(gains.gains[k] @ np.concatenate([z[:6], hand]))).tolist()
 
     def step(self, t: float, x: np.ndarray, wam_state: np.ndarray,
              estimate: np.ndarray) -> np.ndarray:
@@ -489,156 +539,173 @@ class SlideFeedback(LeafSystem):
         filter's estimate (a pure function of its arguments; the update calls it)."""
         cfg = self.config
         dt = self.period
+        S = FEEDBACK_STATE
         x = np.array(x, dtype=float)
-        wam_state = np.asarray(wam_state, float)
-        q146 = wam_state[self._joints]
-        qd146 = wam_state[[7 + j for j in self._joints]]
-        hand_now, jac, jac_dot = _kinematics(self.arm, q146, qd146)
-        if x[FEEDBACK_STATE["plan_id"]] != self._plan_id:
+        wam = np.asarray(wam_state, float).tolist()
+        estimate = np.asarray(estimate, float).tolist()
+        j0, j1, j2 = self._joints
+        q146 = [wam[j0], wam[j1], wam[j2]]
+        qd146 = [wam[7 + j0], wam[7 + j1], wam[7 + j2]]
+        hand_now, jac, jac_dot = _kinematics(self.arm, q146, qd146, self._arm_consts)
+        if x[S["plan_id"]] != self._plan_id:
             for key in _PER_PLAN:
-                x[FEEDBACK_STATE[key]] = 0.0
-            x[FEEDBACK_STATE["plan_id"]] = self._plan_id
-        dq, dqd = x[FEEDBACK_STATE["dq"]].copy(), x[FEEDBACK_STATE["dqd"]].copy()
+                x[S[key]] = 0.0
+            x[S["plan_id"]] = self._plan_id
+        dq, dqd = x[S["dq"]].tolist(), x[S["dqd"]].tolist()
         if cfg.vision_stamp == "frame_counter":
             # The frame clock: a frame's capture time is frame number / rate + an offset
             # (camera to host clock), and arrival - number / rate = offset + its delay,
             # so the smallest seen is offset + the smallest delay (every tick, also
             # outside the window: the approach supplies thousands of frames).
-            index = float(estimate[ESTIMATE_LAYOUT["raw_index"]])
-            arrival = float(estimate[ESTIMATE_LAYOUT["raw_t_arrival"]])
+            index = estimate[ESTIMATE_LAYOUT["raw_index"]]
+            arrival = estimate[ESTIMATE_LAYOUT["raw_t_arrival"]]
             if math.isfinite(index) and math.isfinite(arrival):
                 offset = arrival - index / cfg.vision_frame_rate
-                if x[FEEDBACK_STATE["have_offset"]] < 0.5 or \
-                        offset < x[FEEDBACK_STATE["clock_offset"]]:
-                    x[FEEDBACK_STATE["clock_offset"]] = offset
-                    x[FEEDBACK_STATE["have_offset"]] = 1.0
+                if x[S["have_offset"]] < 0.5 or offset < x[S["clock_offset"]]:
+                    x[S["clock_offset"]] = offset
+                    x[S["have_offset"]] = 1.0
         in_window = self._r_plan is not None and self._window[0] <= t <= self._window[1]
         usable = False
         if in_window:
-            hand_rate = jac @ qd146
+            hand_rate = _mv(jac, qd146)
             t_meas, pose, hand, usable = self._measurement(t, x, estimate, hand_now,
                                                            hand_rate)
         if usable:
-            closed = x[FEEDBACK_STATE["closed"]] > 0.5
-            new_sample = not closed or t_meas != x[FEEDBACK_STATE["t_last"]]
+            closed = x[S["closed"]] > 0.5
+            t_last = float(x[S["t_last"]])
+            new_sample = not closed or t_meas != t_last
             c, s = math.cos(pose[2]), math.sin(pose[2])
             in_slide = self._slide_window[0] <= t_meas <= self._slide_window[1]
-            phase = x[FEEDBACK_STATE["phase"]]
+            phase = x[S["phase"]]
             if not in_slide and t_meas > self._slide_window[1] and phase < 1.5:
                 # Leaving the slide window: hold what was reached (a remaining error
                 # cannot be removed while the grasp sticks; chasing it winds up).
-                x[FEEDBACK_STATE["r_hold"]] = x[FEEDBACK_STATE["r_ema"]]
-                x[FEEDBACK_STATE["phase"]] = phase = 2.0
+                x[S["r_hold"]] = x[S["r_ema"]]
+                x[S["phase"]] = phase = 2.0
             elif in_slide:
-                x[FEEDBACK_STATE["phase"]] = phase = 1.0
+                x[S["phase"]] = phase = 1.0
             if new_sample:
                 dx, dy = hand[0] - pose[0], hand[1] - pose[1]
-                r_est = np.array([c * dx + s * dy, -s * dx + c * dy, hand[2] - pose[2]])
+                r_est = [c * dx + s * dy, -s * dx + c * dy, hand[2] - pose[2]]
                 if closed:
-                    tau = max(t_meas - x[FEEDBACK_STATE["t_last"]], 0.0)
+                    tau = max(t_meas - t_last, 0.0)
                     beta = tau / (_EMA_TIME + tau)
-                    r_ema = x[FEEDBACK_STATE["r_ema"]]
-                    r_ema[:2] += beta * (r_est[:2] - r_ema[:2])
-                    r_ema[2] += beta * _wrap(r_est[2] - r_ema[2])
-                    x[FEEDBACK_STATE["r_ema"]] = r_ema
+                    r_ema = x[S["r_ema"]].tolist()
+                    x[S["r_ema"]] = [r_ema[0] + beta * (r_est[0] - r_ema[0]),
+                                     r_ema[1] + beta * (r_est[1] - r_ema[1]),
+                                     r_ema[2] + beta * _wrap(r_est[2] - r_ema[2])]
                 else:
-                    x[FEEDBACK_STATE["r_ema"]] = r_est
-                n_hold = x[FEEDBACK_STATE["n_hold"]]
+                    x[S["r_ema"]] = r_est
+                n_hold = float(x[S["n_hold"]])
                 if phase < 0.5 and n_hold < _HOLD_SAMPLES:
-                    held = x[FEEDBACK_STATE["r_hold"]] if n_hold else r_est
-                    x[FEEDBACK_STATE["r_hold"]] = (n_hold * held + r_est) / (n_hold + 1)
-                    x[FEEDBACK_STATE["n_hold"]] = n_hold + 1
+                    held = x[S["r_hold"]].tolist() if n_hold else r_est
+                    x[S["r_hold"]] = [(n_hold * h + r) / (n_hold + 1)
+                                      for h, r in zip(held, r_est)]
+                    x[S["n_hold"]] = n_hold + 1
                 traj, shift = self._r_plan
-                r_plan = traj.value(t_meas - shift)[:, 0]
-                e_plan = r_plan - r_est
-                e_plan[2] = _wrap(e_plan[2])
-                e = e_plan if in_slide else x[FEEDBACK_STATE["r_hold"]] - r_est
-                e[2] = _wrap(e[2])
-                if closed and t_meas > x[FEEDBACK_STATE["t_last"]]:
-                    tau = t_meas - x[FEEDBACK_STATE["t_last"]]
-                    rate = (e - x[FEEDBACK_STATE["e_prev"]]) / tau
+                r_plan = traj.value(t_meas - shift).ravel().tolist()
+                e_plan = [r_plan[0] - r_est[0], r_plan[1] - r_est[1],
+                          _wrap(r_plan[2] - r_est[2])]
+                if in_slide:
+                    e = list(e_plan)
+                else:
+                    r_hold = x[S["r_hold"]].tolist()
+                    e = [r_hold[0] - r_est[0], r_hold[1] - r_est[1],
+                         _wrap(r_hold[2] - r_est[2])]
+                if closed and t_meas > t_last:
+                    tau = t_meas - t_last
+                    e_prev = x[S["e_prev"]].tolist()
+                    edot = x[S["edot"]].tolist()
                     alpha = tau / (cfg.derivative_time_constant + tau)
-                    x[FEEDBACK_STATE["edot"]] += alpha * (rate - x[FEEDBACK_STATE["edot"]])
+                    x[S["edot"]] = [d + alpha * ((ei - ep) / tau - d)
+                                    for d, ei, ep in zip(edot, e, e_prev)]
                 elif not closed:
-                    x[FEEDBACK_STATE["edot"]] = 0.0
-                x[FEEDBACK_STATE["e_prev"]] = e
-                x[FEEDBACK_STATE["t_last"]] = t_meas
+                    x[S["edot"]] = 0.0
+                x[S["e_prev"]] = e
+                x[S["t_last"]] = t_meas
                 if t_meas < self._slide[0]:
                     # Before the slide: average the plan error's offset (the fit's origin).
-                    n0 = x[FEEDBACK_STATE["n0"]]
-                    e_w0 = np.array([c * e_plan[0] - s * e_plan[1],
-                                     s * e_plan[0] + c * e_plan[1], e_plan[2]])
-                    x[FEEDBACK_STATE["e0"]] = (n0 * x[FEEDBACK_STATE["e0"]] + e_w0) / (n0 + 1)
-                    x[FEEDBACK_STATE["n0"]] = n0 + 1
-            e = x[FEEDBACK_STATE["e_prev"]].copy()
-            edot = x[FEEDBACK_STATE["edot"]].copy()
-            e_world = np.array([c * e[0] - s * e[1], s * e[0] + c * e[1], e[2]])
+                    n0 = float(x[S["n0"]])
+                    e_w0 = [c * e_plan[0] - s * e_plan[1], s * e_plan[0] + c * e_plan[1],
+                            e_plan[2]]
+                    x[S["e0"]] = [(n0 * m + v) / (n0 + 1)
+                                  for m, v in zip(x[S["e0"]].tolist(), e_w0)]
+                    x[S["n0"]] = n0 + 1
+            e = x[S["e_prev"]].tolist()
+            edot = x[S["edot"]].tolist()
+            e_world = [c * e[0] - s * e[1], s * e[0] + c * e[1], e[2]]
             pre_slide = t_meas < self._slide[0]
             if pre_slide and not cfg.hold_in_sticking:
-                a_world = np.zeros(3)
+                a_world = [0.0, 0.0, 0.0]
             else:
                 k = self._lqr_tick(t)
                 if k is not None:
                     a_world = self._lqr_acceleration(x, k, t, t_meas, new_sample, pose,
                                                      hand_now, hand_rate)
                 else:
-                    a_body = self._kp * e + self._kd * edot
-                    a_world = np.array([c * a_body[0] - s * a_body[1],
-                                        s * a_body[0] + c * a_body[1], a_body[2]])
+                    kp, kd = self._kp, self._kd
+                    a0, a1, a2 = (kp * ei + kd * di for ei, di in zip(e, edot))
+                    a_world = [c * a0 - s * a1, s * a0 + c * a1, a2]
                 if (not pre_slide and t_meas <= self._slide[1]
                         and self._object is not None):
                     q_o, q_o_ddot, o_shift, q_o1, v_o1, t1 = self._object
                     if new_sample:
-                        d = q_o.value(t_meas - o_shift)[:, 0] - q_o1 - v_o1 * (t_meas - t1)
-                        z = e_world - x[FEEDBACK_STATE["e0"]] + jac @ dq
+                        since = t_meas - t1
+                        d = [qo - a - b * since for qo, a, b in zip(
+                            q_o.value(t_meas - o_shift).ravel().tolist(), q_o1, v_o1)]
+                        e0 = x[S["e0"]].tolist()
+                        z = [ew - e0i + cj for ew, e0i, cj in zip(e_world, e0, _mv(jac, dq))]
                         w = self._weights
-                        x[FEEDBACK_STATE["fit_num"]] += float((w * z) @ (w * d))
-                        x[FEEDBACK_STATE["fit_den"]] += float((w * d) @ (w * d))
+                        x[S["fit_num"]] += sum((wi * zi) * (wi * di)
+                                               for wi, zi, di in zip(w, z, d))
+                        x[S["fit_den"]] += sum((wi * di) ** 2 for wi, di in zip(w, d))
                         bound = cfg.max_friction_scale_error
-                        delta = x[FEEDBACK_STATE["fit_num"]] / (
-                            x[FEEDBACK_STATE["fit_den"]] + self._prior)
-                        x[FEEDBACK_STATE["delta"]] = min(max(delta, -bound), bound)
-                    a_world = a_world + x[FEEDBACK_STATE["delta"]] * \
-                        q_o_ddot.value(min(t + dt, self._slide[1]) - o_shift)[:, 0]
-                x[FEEDBACK_STATE["ticks_active"]] += 1
-                x[FEEDBACK_STATE["max_error_xy"]] = max(x[FEEDBACK_STATE["max_error_xy"]],
-                                                        math.hypot(e[0], e[1]))
-            u = np.linalg.solve(jac, a_world - jac_dot @ dqd)
+                        delta = x[S["fit_num"]] / (x[S["fit_den"]] + self._prior)
+                        x[S["delta"]] = min(max(delta, -bound), bound)
+                    delta = float(x[S["delta"]])
+                    ff = q_o_ddot.value(min(t + dt, self._slide[1]) - o_shift).ravel().tolist()
+                    a_world = [a + delta * f for a, f in zip(a_world, ff)]
+                x[S["ticks_active"]] += 1
+                x[S["max_error_xy"]] = max(x[S["max_error_xy"]], math.hypot(e[0], e[1]))
+            u = _solve3(jac, [a - b for a, b in zip(a_world, _mv(jac_dot, dqd))])
         else:
             if in_window:
-                x[FEEDBACK_STATE["ticks_stale"]] += 1
-                if x[FEEDBACK_STATE["closed"]] > 0.5:
-                    x[FEEDBACK_STATE["fallbacks"]] += 1
+                x[S["ticks_stale"]] += 1
+                if x[S["closed"]] > 0.5:
+                    x[S["fallbacks"]] += 1
                 # The TVLQR's estimator is not predicted through a dropout: it starts
                 # afresh (object on the plan, its velocity uncertain) when data returns.
-                x[FEEDBACK_STATE["kf_on"]] = 0.0
+                x[S["kf_on"]] = 0.0
             if in_window:
                 # Stale inside the window: fall back to the open-loop plan.
-                u = -self._decay_kp * dq - self._decay_kd * dqd
+                u = [-self._decay_kp * a - self._decay_kd * b for a, b in zip(dq, dqd)]
             else:
                 # After the window: bring the correction to rest where it is (returning
                 # the hand to the plan would turn the now sticking object with it).
-                u = -self._decay_kd * dqd
+                u = [-self._decay_kd * b for b in dqd]
         # Table 4.1: total acceleration and (next tick's) total velocity within limits.
         t_next = t + dt
-        a_ref = self._ref(self._reference_ddot, t_next)[self._joints] if t_next < self._t_end \
-            else np.zeros(3)
-        v_ref = self._ref(self._reference_dot, t_next)[self._joints] if t_next < self._t_end \
-            else np.zeros(3)
+        if t_next < self._t_end:
+            a7 = self._reference_ddot.value(t_next).ravel().tolist()
+            v7 = self._reference_dot.value(t_next).ravel().tolist()
+            a_ref, v_ref = [a7[j0], a7[j1], a7[j2]], [v7[j0], v7[j1], v7[j2]]
+        else:
+            a_ref = v_ref = [0.0, 0.0, 0.0]
         u = _saturated(u, a_ref, v_ref, dqd, dt, self._limit_lists, x)
         if self._lqr is not None:
             # The hand acceleration correction in force (the estimator's prediction input).
-            x[FEEDBACK_STATE["kf_u"]] = jac @ u + jac_dot @ dqd
-        dq = dq + dqd * dt + 0.5 * u * dt * dt
-        dqd = dqd + u * dt
-        x[FEEDBACK_STATE["dq"]] = dq
-        x[FEEDBACK_STATE["dqd"]] = dqd
-        x[FEEDBACK_STATE["u"]] = u
-        x[FEEDBACK_STATE["hand_prev"]] = hand_now
-        x[FEEDBACK_STATE["have_prev"]] = 1.0
-        x[FEEDBACK_STATE["closed"]] = 1.0 if usable else 0.0
+            x[S["kf_u"]] = [a + b for a, b in zip(_mv(jac, u), _mv(jac_dot, dqd))]
+        half = 0.5 * dt * dt
+        dq = [a + b * dt + half * c for a, b, c in zip(dq, dqd, u)]
+        dqd = [b + c * dt for b, c in zip(dqd, u)]
+        x[S["dq"]] = dq
+        x[S["dqd"]] = dqd
+        x[S["u"]] = u
+        x[S["hand_prev"]] = hand_now
+        x[S["have_prev"]] = 1.0
+        x[S["closed"]] = 1.0 if usable else 0.0
         if in_window:
-            shift = jac @ dq
-            x[FEEDBACK_STATE["max_correction_xy"]] = max(
-                x[FEEDBACK_STATE["max_correction_xy"]], math.hypot(shift[0], shift[1]))
+            shift = _mv(jac, dq)
+            x[S["max_correction_xy"]] = max(x[S["max_correction_xy"]],
+                                            math.hypot(shift[0], shift[1]))
         return x
