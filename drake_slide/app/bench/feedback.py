@@ -130,9 +130,12 @@ def _tick_bench(name: str, law: str, quick: bool) -> bench.BenchResult:
         repeats=repeats,
         limit=500.0,
     )
+    # The law alone: one tick's step repeated from the state before it, so that every call
+    # sees a new sample (the estimator's and the fit's updates run, as in the tick).
     x = context.get_discrete_state(0).CopyToVector()
+    ours()
     law = [bench.time_calls(lambda: system.step(clock[0], x, wam, estimate), calls) * 1e6
            for _ in range(repeats)]
-    result.extra["the law alone, SlideFeedback.step on arrays (us, median)"] = \
+    result.extra["the law alone, SlideFeedback.step on arrays, new sample (us, median)"] = \
         f"{np.median(law):.1f}"
     return result
