@@ -192,8 +192,24 @@ class PlannerConfig:
     # and one AutoDiff conversion per evaluation instead of seven); the failure report
     # still names the groups (by row ranges). False: one constraint per group.
     merged_constraints: bool = True
+    # How the solvers' rows and Jacobian are evaluated: "dual" (numpy forward-mode duals,
+    # ~4.5 ms of Python per evaluation) or "jax" (the same rows compiled by XLA,
+    # planning/pinch/jax_rows.py: ~0.8 ms; same values to 1e-14). Measured on the 50
+    # feasible problems (24 Dec, one process, alternating): wall median 3.85 -> 2.38 s;
+    # but the first plan of a process pays importing jax and tracing (~3 s with the
+    # compilation cached on disk, ~7 s without), so a single plan is slower: "dual"
+    # stays the default.
+    evaluator: str = "dual"
 
     def __post_init__(self):
+        if self.evaluator not in ("jax", "dual"):
+            raise ValueError(f"evaluator = {self.evaluator!r} is not one of ['jax', 'dual']")
+        if self.evaluator == "jax":
+            import importlib.util
+
+            if importlib.util.find_spec("jax") is None:
+                raise ValueError("evaluator = 'jax' needs the jax package: "
+                                 "pip install 'drake-slide[jax]'")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver = {self.solver!r} is not one of {list(SOLVERS)}")
         if self.n_stick_samples < 4 or self.n_slide_nodes < 8:
@@ -876,22 +892,49 @@ def _gauge(gls: GraspLimitSurface, wrench):
 
 
 class _Evaluator:
-    """Caches one Dual evaluation of all constraints per decision-variable value."""
+    """Caches one evaluation of all constraints per decision-variable value: the Dual
+    rows of :meth:`RegraspProblem.program_rows`, or (``evaluator: jax``) the same rows
+    compiled by :mod:`planning.pinch.jax_rows`, split into the same named groups."""
 
     def __init__(self, problem: RegraspProblem):
         self.problem = problem
         self._key = None
         self._values = None
         self.evaluations = 0
+        self._jax = None
+        self._layout = None  # (name, start, stop, lower, upper) of each group
 
     def values(self, z_float: np.ndarray) -> dict:
         """name -> (Dual value, lower, upper) of the program rows at z_float."""
         key = z_float.tobytes()
         if key != self._key:
-            self._values = self.problem.program_rows(seed(z_float))
+            self._values = self._evaluate(z_float)
             self._key = key
             self.evaluations += 1
         return self._values
+
+    def _evaluate(self, z_float: np.ndarray) -> dict:
+        problem = self.problem
+        if problem.config.evaluator != "jax" or problem.config.squared_rate_rows:
+            return problem.program_rows(seed(z_float))
+        if self._layout is None:
+            # The bounds and group sizes once from the Dual rows (constants of the
+            # problem), then every evaluation compiled.
+            rows = problem.program_rows(seed(z_float))
+            layout, start = [], 0
+            for name in CONSTRAINT_NAMES:
+                value, lower, upper = rows[name]
+                stop = start + value.val.shape[0]
+                layout.append((name, start, stop, lower, upper))
+                start = stop
+            self._layout = layout
+            from planning.pinch.jax_rows import JaxRows
+
+            self._jax = JaxRows(problem)
+            return rows
+        val, jac = self._jax.rows_and_jacobian(z_float)
+        return {name: (Dual(val[a:b], jac[a:b]), lower, upper)
+                for name, a, b, lower, upper in self._layout}
 
     def make(self, names):
         """One constraint of the rows of the groups ``names``, in that order."""

@@ -50,6 +50,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--solver", default="snopt", choices=SOLVER_CHOICES,
                         help="NLP solver: snopt (default), ipopt, or slsqp (scipy, the "
                              "fmincon-like baseline)")
+    parser.add_argument("--evaluator", default="dual", choices=("dual", "jax"),
+                        help="how the program's rows are evaluated: dual (numpy duals, "
+                             "default) or jax (compiled; ~1.5x faster per plan after a "
+                             "one-time compilation, see the README)")
     parser.add_argument("--out", metavar="FILE",
                         help="save the plan to FILE (.npz: t, q_object, q_hand, r_f_B, "
                              "joint_q, phase_times, params_yaml)")
@@ -141,7 +145,7 @@ def run(args) -> int:
     if args.out:
         check_output_file(args.out, "--out")
     plot = OutputSet(args.plot, command="plan", option="--plot") if args.plot else None
-    config = PlannerConfig(solver=args.solver)
+    config = PlannerConfig(solver=args.solver, evaluator=args.evaluator)
     started = time.perf_counter()
     try:
         plan = plan_dynamic_regrasp(r_init, r_goal, params=params, config=config)
