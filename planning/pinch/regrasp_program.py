@@ -1088,6 +1088,10 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
     if cfg.solver == "snopt":
         solver = SnoptSolver()
         options.SetOption(solver.solver_id(), "Major iterations limit", iterations)
+        # No gradient check at the start (SNOPT's default "cheap test" costs an extra
+        # evaluation per solve): the Jacobians are exact (tests compare them with finite
+        # differences). The iterates are the same (the thesis plan bit for bit).
+        options.SetOption(solver.solver_id(), "Verify level", -1)
         options.SetOption(solver.solver_id(), "Major feasibility tolerance", 1e-7)
         options.SetOption(solver.solver_id(), "Major optimality tolerance",
                           cfg.optimality_tolerance)
