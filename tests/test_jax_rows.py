@@ -113,3 +113,14 @@ def test_planner_with_the_compiled_rows_plans_the_thesis_example():
 def test_unknown_evaluator_is_refused():
     with pytest.raises(ValueError, match="evaluator = 'numba' is not one of"):
         dataclasses.replace(PlannerConfig(), evaluator="numba")
+
+
+def test_guess_scores_match_the_dual_violation():
+    problem = _problem()
+    candidates = problem.candidate_guesses()
+    expected = [problem.violation(z) for z in candidates]
+    got = JaxRows(problem).scores(np.array(candidates))
+    np.testing.assert_allclose(got, expected, rtol=1e-12)
+    # ... and so the heuristic picks the same first guess with either evaluator.
+    compiled = _problem(evaluator="jax")
+    np.testing.assert_array_equal(compiled.initial_guess(), problem.initial_guess())

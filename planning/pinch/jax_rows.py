@@ -228,13 +228,11 @@ def _joint_motion(pose, pose_d, pose_dd, a):
     return c2, q, jnp.stack([qd1, qd4, qd6], axis=-1), jnp.stack([qdd1, qdd4, qdd6], axis=-1)
 
 
-def _rows(x, k):
-    """The program rows (RegraspProblem.program_rows, CONSTRAINT_NAMES order, default
-    linear rate rows) at x = [z (15), s, m] for the problem data k."""
-    t1, t2, t3 = x[0], x[1], x[2]
-    q0, q1, v1, q_end = x[3:6], x[6:9], x[9:12], x[12:15]
-    util = x[15]
-    margin = x[16]
+def _raw(z, k):
+    """Gauges (both sticking phases' samples, then the onset nodes), the elbow cosine
+    and the joint motion at all samples (RegraspProblem._raw) for z (15,)."""
+    t1, t2, t3 = z[0], z[1], z[2]
+    q0, q1, v1, q_end = z[3:6], z[6:9], z[9:12], z[12:15]
     s, tau = k["s_stick"], k["tau"]
     zero3 = 0.0 * q0
     # Phase 1 (sticking).
@@ -294,12 +292,19 @@ def _rows(x, k):
     wrenches = jnp.concatenate([_wrench_body(qo1, qodd1, k), _wrench_body(qo3, qodd3, k),
                                 _wrench_body(q_on, qdd_on, k)])
     gauge = gauge_rows(wrenches, k["bs"], k["scale"], k["bq_inv"])
-    n_s = s.shape[0]
-    keep = 1.0 - k["stick_margin"]
     pose = jnp.concatenate([qf1, qf2, qf3])
     pose_d = jnp.concatenate([qfd1, qfd2, qfd3])
     pose_dd = jnp.concatenate([qfdd1, qfdd2, qfdd3])
-    c2, q, qd, qdd = _joint_motion(pose, pose_d, pose_dd, k["arm"])
+    return (gauge,) + _joint_motion(pose, pose_d, pose_dd, k["arm"])
+
+
+def _rows(x, k):
+    """The program rows (RegraspProblem.program_rows, CONSTRAINT_NAMES order, default
+    linear rate rows) at x = [z (15), s, m] for the problem data k."""
+    util, margin = x[15], x[16]
+    gauge, c2, q, qd, qdd = _raw(x[:15], k)
+    n_s = k["s_stick"].shape[0]
+    keep = 1.0 - k["stick_margin"]
     lim = k["limits"]
     parts = [keep - gauge[:n_s], keep - gauge[n_s:2 * n_s], gauge[2 * n_s:] - (1.0 + margin),
              c2, q.reshape(-1)]
@@ -314,6 +319,32 @@ def _rows(x, k):
 @jax.jit
 def _rows_and_jacobian(x, k):
     return _rows(x, k), jax.jacfwd(_rows)(x, k)
+
+
+def _score(z, k):
+    """RegraspProblem.violation: the utilisation of Table 4.1 plus 10 x the summed
+    violations of the sticking, slip-onset, reach and joint-position constraints."""
+    gauge, c2, q, qd, qdd = _raw(z, k)
+    lim = k["limits"]
+    util = jnp.max(jnp.concatenate([
+        (qd / lim["v_max"]).ravel(), (qd / lim["v_min"]).ravel(),
+        (qdd / lim["a_max"]).ravel(), (qdd / lim["a_min"]).ravel()]))
+    n_s = k["s_stick"].shape[0]
+    keep = 1.0 - k["stick_margin"]
+    cmax = k["arm"]["c_lim"]
+    pm = k["position_margin"]
+
+    def over(v):
+        return jnp.sum(jnp.maximum(0.0, -v))
+
+    violation = (over(keep - gauge[:n_s]) + over(keep - gauge[n_s:2 * n_s])
+                 + over(gauge[2 * n_s:] - (1.0 + k["slip_margin"]))
+                 + over(cmax - c2) + over(c2 + cmax)
+                 + over(q - (lim["q_min"] + pm)) + over((lim["q_max"] - pm) - q))
+    return jnp.where(jnp.isfinite(util), util + 10.0 * violation, jnp.inf)
+
+
+_scores = jax.jit(jax.vmap(_score, in_axes=(0, None)))
 
 
 class JaxRows:
@@ -341,13 +372,19 @@ class JaxRows:
             "onset": jnp.asarray(f(problem.onset_nodes, dtype=int)),
             "bs": arr(g._bs), "scale": arr(g._scale), "bq_inv": arr(g._bq_inv),
             "stick_margin": float(cfg.stick_margin), "slip_margin": float(cfg.slip_margin),
+            "position_margin": float(cfg.position_margin),
             "arm": {"links": arr(arm.link_lengths), "finger": float(arm.finger_frame_angle),
                     "base": arr(arm.base_xy), "base_angle": float(arm.base_angle),
                     "offsets": arr(arm.joint_offsets), "elbow": float(arm.elbow),
                     "c_lim": float(math.cos(arm.min_elbow_angle))},
-            "limits": {"v_min": arr(lim.velocity_min), "v_max": arr(lim.velocity_max),
+            "limits": {"q_min": arr(lim.position_min), "q_max": arr(lim.position_max),
+                       "v_min": arr(lim.velocity_min), "v_max": arr(lim.velocity_max),
                        "a_min": arr(lim.acceleration_min), "a_max": arr(lim.acceleration_max)},
         }
+
+    def scores(self, candidates) -> np.ndarray:
+        """:meth:`RegraspProblem.violation` of each candidate z (C, 15) in one call."""
+        return np.asarray(_scores(jnp.asarray(np.asarray(candidates, float)), self.data))
 
     def rows_and_jacobian(self, x):
         """Rows (M,) and Jacobian (M, len(x)) at x = [z, s] or [z, s, m]. Both are

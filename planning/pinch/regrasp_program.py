@@ -804,8 +804,13 @@ class RegraspProblem:
         cfg = self.config
         n_push = len(cfg.guess_push_slide_times) * 4
         families = ([], [])  # (push, spin)
-        for k, z in enumerate(self.candidate_guesses()):
-            score = self.violation(z)
+        candidates = self.candidate_guesses()
+        if cfg.evaluator == "jax" and not cfg.squared_rate_rows:
+            scores = _jax_rows(self).scores(np.array(candidates))  # all in one call
+        else:
+            scores = [self.violation(z) for z in candidates]
+        for k, (z, score) in enumerate(zip(candidates, scores)):
+            score = float(score)
             if np.isfinite(score):
                 families[0 if k < n_push else 1].append((score, k, z))
         for family in families:
@@ -825,6 +830,16 @@ class RegraspProblem:
 
 def _val(x):
     return x.val if isinstance(x, Dual) else x
+
+
+def _jax_rows(problem: RegraspProblem):
+    """The problem's compiled rows (planning.pinch.jax_rows.JaxRows), built once."""
+    rows = getattr(problem, "_jax_rows_cache", None)
+    if rows is None:
+        from planning.pinch.jax_rows import JaxRows
+
+        rows = problem._jax_rows_cache = JaxRows(problem)
+    return rows
 
 
 def _row(x):
@@ -928,9 +943,7 @@ class _Evaluator:
                 layout.append((name, start, stop, lower, upper))
                 start = stop
             self._layout = layout
-            from planning.pinch.jax_rows import JaxRows
-
-            self._jax = JaxRows(problem)
+            self._jax = _jax_rows(problem)
             return rows
         val, jac = self._jax.rows_and_jacobian(z_float)
         return {name: (Dual(val[a:b], jac[a:b]), lower, upper)

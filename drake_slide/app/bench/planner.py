@@ -10,6 +10,8 @@
   a simulated arm motion within 0.8 x Table 4.1), SNOPT; SLSQP on the first 5 as the
   same-run baseline. Targets: success >= 95 %, median <= 1 s, p95 <= 3 s. Failures
   here are the planner's, and failures by the give-up rule are its false rejections.
+* ``planner.feasible_jax``: the same 50 problems with the compiled rows
+  (``PlannerConfig(evaluator="jax")``), alternating with the default dual evaluation.
 * ``planner.random20``: the 20 seeded problems of ``random_problems(20, seed=0)``, each
   planned once with SNOPT and once with SLSQP: successes and failures timed apart
   (target: failures decided in <= 2 s at p95).
@@ -44,10 +46,12 @@ FEASIBLE_MEDIAN_TARGET = 1.0
 DECISION_P95_TARGET = 2.0
 
 
-def timed_plan(r_init, r_goal, *, solver: str) -> tuple[object, float, float]:
+def timed_plan(r_init, r_goal, *, solver: str,
+               evaluator: str = "dual") -> tuple[object, float, float]:
     """Plan (with validation); return (plan, wall seconds, CPU seconds of the call)."""
     start, cpu = time.perf_counter(), time.process_time()
-    plan = plan_dynamic_regrasp(r_init, r_goal, config=PlannerConfig(solver=solver))
+    plan = plan_dynamic_regrasp(r_init, r_goal,
+                                config=PlannerConfig(solver=solver, evaluator=evaluator))
     return plan, time.perf_counter() - start, time.process_time() - cpu
 
 
@@ -98,12 +102,14 @@ def _margins(plans) -> list:
 
 
 def _result(*, name, description, ours, theirs, repeats, extra, limit,
-            limit_on_p95: bool = False) -> bench.BenchResult:
+            limit_on_p95: bool = False,
+            baseline_name: str = "same program, scipy.optimize.minimize(method='SLSQP')",
+            ) -> bench.BenchResult:
     median, p25, p75 = _percentiles(ours)
     b_median, b_p25, b_p75 = _percentiles(theirs)
     return bench.BenchResult(
         name=name, description=description, unit="s", median=median, p25=p25, p75=p75,
-        baseline_name="same program, scipy.optimize.minimize(method='SLSQP')",
+        baseline_name=baseline_name,
         baseline_median=b_median, baseline_p25=b_p25, baseline_p75=b_p75,
         limit=limit, repeats=repeats, extra=extra,
         limit_statistic="p95" if limit_on_p95 else "median",
@@ -129,10 +135,18 @@ def _split(runs) -> dict:
 def bench_one_shot(quick: bool) -> bench.BenchResult:
     repeats = 3 if quick else 7
     timed_plan(THESIS_INIT, THESIS_GOAL, solver="snopt")  # warm-up (imports, caches)
-    runs = {"snopt": [], "slsqp": []}
-    for _ in range(repeats):  # alternate so machine noise hits both
+    # The compiled rows (evaluator jax) after their own warm-up: the first plan of a
+    # process imports jax and traces (and compiles, without the disk cache).
+    start = time.perf_counter()
+    timed_plan(THESIS_INIT, THESIS_GOAL, solver="snopt", evaluator="jax")
+    jax_first = time.perf_counter() - start
+    runs = {"snopt": [], "slsqp": [], "snopt_jax": []}
+    for _ in range(repeats):  # alternate so machine noise hits all
         for solver in runs:
-            runs[solver].append(timed_plan(THESIS_INIT, THESIS_GOAL, solver=solver))
+            runs[solver].append(timed_plan(
+                THESIS_INIT, THESIS_GOAL, solver=solver.split("_")[0],
+                evaluator="jax" if solver.endswith("_jax") else "dual"))
+    jax_runs = runs.pop("snopt_jax")
     plan = runs["snopt"][-1][0]
     baseline_plan = runs["slsqp"][-1][0]
     extra = {
@@ -151,6 +165,15 @@ def bench_one_shot(quick: bool) -> bench.BenchResult:
                   / np.median([c for _, _, c in runs["snopt"]])), 2),
         "SNOPT effort": _effort(runs["snopt"]),
         "SLSQP evaluations per plan": _median([p.evaluations for p, _, _ in runs["slsqp"]]),
+        "SNOPT with evaluator jax: median solve_time [s], ratio to dual SNOPT, to SLSQP": [
+            _median([p.solve_time for p, _, _ in jax_runs]),
+            round(float(np.median([p.solve_time for p, _, _ in runs["snopt"]])
+                        / np.median([p.solve_time for p, _, _ in jax_runs])), 2),
+            round(float(np.median([p.solve_time for p, _, _ in runs["slsqp"]])
+                        / np.median([p.solve_time for p, _, _ in jax_runs])), 2)],
+        "SNOPT with evaluator jax: validated, evaluations per plan, first plan's wall [s]": [
+            sum(p.success for p, _, _ in jax_runs),
+            _median([p.evaluations for p, _, _ in jax_runs]), round(jax_first, 2)],
     }
     return _result(
         name="planner.one_shot",
@@ -194,6 +217,51 @@ def bench_feasible(quick: bool) -> bench.BenchResult:
         description=f"plan {len(problems)} feasible-by-construction regrasps (solve_time)",
         ours=[p.solve_time for p, _, _ in runs], theirs=[p.solve_time for p, _, _ in baseline],
         repeats=1, extra=extra, limit=FEASIBLE_MEDIAN_TARGET,
+    )
+
+
+@bench.register("planner.feasible_jax",
+                "the 50 feasible-by-construction regrasps with the compiled rows (evaluator jax)")
+def bench_feasible_jax(quick: bool) -> bench.BenchResult:
+    """``planner.feasible`` with ``PlannerConfig(evaluator="jax")``, alternating problem by
+    problem with the default dual evaluation (the same-run baseline), after one warm-up
+    plan (jax's import, tracing and compilation are the first plan's, not counted)."""
+    from planning.pinch.feasible_problems import cached_feasible_problems
+
+    problems = cached_feasible_problems(50, seed=0)
+    problems = problems[:5] if quick else problems
+    start = time.perf_counter()
+    timed_plan(THESIS_INIT, THESIS_GOAL, solver="snopt", evaluator="jax")
+    first = time.perf_counter() - start
+    runs, baseline = [], []
+    for k, p in enumerate(problems):
+        order = ("jax", "dual") if k % 2 == 0 else ("dual", "jax")
+        for evaluator in order:
+            out = runs if evaluator == "jax" else baseline
+            out.append(timed_plan(p.r_init, p.r_goal, solver="snopt", evaluator=evaluator))
+    extra = {
+        "problems": len(problems),
+        "validated (jax, dual)": [sum(p.success for p, _, _ in runs),
+                                  sum(p.success for p, _, _ in baseline)],
+        "p95 solve_time [s] (jax, dual; target <= 3)": [
+            _p95([p.solve_time for p, _, _ in runs]),
+            _p95([p.solve_time for p, _, _ in baseline])],
+        **_effort(runs),
+        "dual evaluations per plan (median, p95)": [
+            _median([p.evaluations for p, _, _ in baseline]),
+            _p95([p.evaluations for p, _, _ in baseline])],
+        "seconds per evaluation, median over plans (jax, dual)": [
+            round(float(np.median([p.solve_time / max(p.evaluations, 1)
+                                   for p, _, _ in r])), 4) for r in (runs, baseline)],
+        "warm-up plan's wall time [s] (import, trace, compile or disk cache)": round(first, 2),
+    }
+    return _result(
+        name="planner.feasible_jax",
+        description=f"plan {len(problems)} feasible-by-construction regrasps, evaluator jax "
+                    "(solve_time; baseline: the dual evaluation, alternating)",
+        ours=[p.solve_time for p, _, _ in runs], theirs=[p.solve_time for p, _, _ in baseline],
+        repeats=1, extra=extra, limit=FEASIBLE_MEDIAN_TARGET,
+        baseline_name="same program and solver, the dual evaluation (default), alternating",
     )
 
 
