@@ -308,11 +308,16 @@ def replan_problems(count: int, *, seed: int = 0) -> list:
                 "10 small corrections (+-1.5 mm, +-1.5 deg from the thesis goal), SNOPT")
 def bench_replans(quick: bool) -> bench.BenchResult:
     problems = replan_problems(5 if quick else 10, seed=0)
-    runs = {"snopt": [], "slsqp": []}
+    timed_plan(THESIS_INIT, THESIS_GOAL, solver="snopt", evaluator="jax")  # jax's warm-up
+    runs = {"snopt": [], "slsqp": [], "snopt_jax": []}
     for r_init, r_goal in problems:
         for solver in runs:
-            runs[solver].append(timed_plan(r_init, r_goal, solver=solver))
+            runs[solver].append(timed_plan(
+                r_init, r_goal, solver=solver.split("_")[0],
+                evaluator="jax" if solver.endswith("_jax") else "dual"))
+    jax_runs = runs.pop("snopt_jax")
     times = {s: [p.solve_time for p, _, _ in runs[s]] for s in runs}
+    jax_times = [p.solve_time for p, _, _ in jax_runs]
     extra = {
         "problems": len(problems),
         "p95 solve_time [s] (SNOPT, SLSQP) (target <= 2)": [_p95(times[s]) for s in runs],
@@ -321,6 +326,9 @@ def bench_replans(quick: bool) -> bench.BenchResult:
         **{"SNOPT " + k: v for k, v in _effort(runs["snopt"]).items()},
         "SNOPT failures (index: reason)": {
             i: p.reason[:200] for i, (p, _, _) in enumerate(runs["snopt"]) if not p.success},
+        "SNOPT with evaluator jax: median, p95 solve_time [s], validated, evaluations": [
+            _median(jax_times), _p95(jax_times), sum(p.success for p, _, _ in jax_runs),
+            _median([p.evaluations for p, _, _ in jax_runs])],
     }
     return _result(
         name="planner.replans",
