@@ -196,9 +196,9 @@ class PlannerConfig:
     # ~4.5 ms of Python per evaluation) or "jax" (the same rows compiled by XLA,
     # planning/pinch/jax_rows.py: ~0.8 ms; same values to 1e-14). Measured on the 50
     # feasible problems (24 Dec, one process, alternating): wall median 3.85 -> 2.38 s;
-    # but the first plan of a process pays importing jax and tracing (~3 s with the
-    # compilation cached on disk, ~7 s without), so a single plan is slower: "dual"
-    # stays the default.
+    # but the first plan of a process pays importing jax and tracing (4-5 s with the
+    # compilation cached on disk, 12.5 s with an empty cache, against 0.7 s for a dual
+    # plan), so a single plan is slower: "dual" stays the default.
     evaluator: str = "dual"
 
     def __post_init__(self):
