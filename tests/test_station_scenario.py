@@ -105,3 +105,29 @@ def test_out_of_range_values_name_the_field(text, name):
 
 def test_scenario_file_is_shipped_with_the_package():
     assert default_scenario_file().is_file()
+
+
+def test_planning_section_chooses_the_planner_evaluator():
+    scenario = load_scenario(scenario_text="{planning: {evaluator: jax}}")
+    assert scenario.planning.planner_config().evaluator == "jax"
+    assert load_scenario().planning.planner_config() is None  # the planner's default
+    with pytest.raises(ValueError, match=r"planning.evaluator = 'numba' breaks 'one of dual, jax'"):
+        load_scenario(scenario_text="{planning: {evaluator: numba}}")
+
+
+def test_the_scenario_evaluator_reaches_the_station_planner(monkeypatch):
+    # run_regrasp hands the scenario's planner configuration to the iterative loop
+    # (the loop itself stubbed: this checks the wiring, not a regrasp).
+    import hardware_sim.pinch.regrasp as regrasp
+
+    seen = {}
+
+    def loop(executor, r_goal, *, planner_kwargs=None, **kwargs):
+        seen.update(planner_kwargs or {})
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(regrasp, "iterate_regrasp", loop)
+    scenario = load_scenario(scenario_text="{planning: {evaluator: jax}}")
+    with pytest.raises(RuntimeError, match="stop here"):
+        regrasp.run_regrasp(scenario=scenario, iterations=1)
+    assert seen["config"].evaluator == "jax"

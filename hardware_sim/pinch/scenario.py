@@ -59,6 +59,7 @@ __all__ = [
     "GraspPlacement",
     "HandPose",
     "InitialConditions",
+    "PlanningConfig",
     "Scenario",
     "SlideFeedbackConfig",
     "TimeInterval",
@@ -315,6 +316,35 @@ class SlideFeedbackConfig:
 
 
 @dataclasses.dataclass
+class PlanningConfig:
+    """How the station's plans are computed (the planner itself is configured by
+    :class:`planning.pinch.regrasp_program.PlannerConfig`; these are its station-wide
+    choices)."""
+
+    # The program rows' evaluation: "dual" (default) or "jax" (compiled; ~1.7x faster per
+    # plan after the first plan of a process, which pays ~4-5 s; see PlannerConfig).
+    evaluator: str = "dual"
+
+    def validate(self, path: str) -> None:
+        if self.evaluator not in ("dual", "jax"):
+            raise ValueError(f"{path}.evaluator = {self.evaluator!r} breaks 'one of dual, jax'")
+        if self.evaluator == "jax":
+            import importlib.util
+
+            if importlib.util.find_spec("jax") is None:
+                raise ValueError(f"{path}.evaluator = 'jax' needs the jax package: "
+                                 "pip install 'drake-slide[jax]'")
+
+    def planner_config(self):
+        """The PlannerConfig these choices give (None for the planner's default)."""
+        if self.evaluator == "dual":
+            return None
+        from planning.pinch.regrasp_program import PlannerConfig
+
+        return PlannerConfig(evaluator=self.evaluator)
+
+
+@dataclasses.dataclass
 class Scenario:
     """Everything that configures a run of the simulated ERIN pinch station (ch. 3-4)."""
 
@@ -353,6 +383,8 @@ class Scenario:
     # Meshcat.
     visualization: VisualizationConfig = dataclasses.field(
         default_factory=VisualizationConfig)
+    # The planner's station-wide choices.
+    planning: PlanningConfig = dataclasses.field(default_factory=PlanningConfig)
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first field that is out of range."""
@@ -390,6 +422,7 @@ class Scenario:
         self.executor.validate("executor")
         self.feedback.validate("feedback")
         self.visualization.validate("visualization")
+        self.planning.validate("planning")
 
 
 # --- loading --------------------------------------------------------------------------

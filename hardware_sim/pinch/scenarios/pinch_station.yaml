@@ -153,3 +153,5 @@ OneOfEverything:
     meshcat: false
     replay_html: ""
     publish_period: 0.05
+  planning:
+    evaluator: jax
