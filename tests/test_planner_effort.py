@@ -196,3 +196,24 @@ def test_elastic_weight_reaches_snopt_and_ends_the_stall_sooner():
 def test_bad_elastic_weight_is_refused(weight):
     with pytest.raises(ValueError, match="snopt_elastic_weight"):
         PlannerConfig(snopt_elastic_weight=weight)
+
+
+def test_hessian_frequency_reaches_snopt():
+    """SNOPT's Hessian reset changes the iterates once it fires (after that many BFGS
+    updates; before, they are the same): the option is passed."""
+    from planning.pinch.regrasp_program import _solve_once
+
+    def first_solve(frequency, iterations):
+        problem = RegraspProblem(STALLING_INIT, STALLING_GOAL, params=PinchGraspParams(),
+                                 arm=Arm3R(),
+                                 config=PlannerConfig(snopt_hessian_frequency=frequency))
+        return _solve_once(problem, problem.initial_guess(), iterations=iterations)[0]
+
+    np.testing.assert_array_equal(first_solve(0, 4), first_solve(10, 4))
+    assert not np.array_equal(first_solve(0, 30), first_solve(10, 30))
+
+
+@pytest.mark.parametrize("frequency", [-1, 2.5])
+def test_bad_hessian_frequency_is_refused(frequency):
+    with pytest.raises(ValueError, match="snopt_hessian_frequency"):
+        PlannerConfig(snopt_hessian_frequency=frequency)

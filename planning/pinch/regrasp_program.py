@@ -185,6 +185,14 @@ class PlannerConfig:
     # with 100 (14 solved, 1 lost), 20/20 with 1000 but its median evaluations 680 ->
     # 1069. No consistent gain: SNOPT's default is kept.
     snopt_elastic_weight: float = 0.0
+    # SNOPT "Hessian frequency": its quasi-Newton Hessian is reset to the identity after
+    # this many BFGS updates (0: SNOPT's default, 999999, i.e. never). Measured (24 Dec,
+    # alternating, the same process): the 50 feasible problems with the dual rows 50/50
+    # either way, median evaluations 453 -> 352, p95 1666 -> 1536, mean wall 5.3 -> 4.2 s,
+    # fewer on 38 problems, more on 12; with the compiled rows 404 -> 324, p95 2226 -> 1140
+    # (10: 335 / 1503, 40: 400 / 1406); replans median 172 -> 146, p95 550 -> 421; random20
+    # 18 -> 19 of 20 solved, median 778 -> 486; the thesis plan the same to 1e-8.
+    snopt_hessian_frequency: int = 20
     # Rate limits as one row s^2 - (value / lim)^2 >= 0 per sample (see program_rows)
     # instead of two linear ones.
     squared_rate_rows: bool = False
@@ -227,6 +235,9 @@ class PlannerConfig:
                 raise ValueError(f"{name} = {value!r} breaks 'an integer >= 0'")
         check_in_range("limit_scale", self.limit_scale, 0.1, 1.0)
         check_in_range("snopt_elastic_weight", self.snopt_elastic_weight, 0.0)
+        if not isinstance(self.snopt_hessian_frequency, int) or self.snopt_hessian_frequency < 0:
+            raise ValueError(f"snopt_hessian_frequency = {self.snopt_hessian_frequency!r} "
+                             "breaks 'an integer >= 0'")
         check_in_range("min_phase_time", self.min_phase_time, 0.001, self.max_phase_time)
         bulge = as_float_array("slide_bulge", self.slide_bulge, (2,))
         if np.hypot(*bulge) > MAX_SLIDE_BULGE:
@@ -1110,6 +1121,9 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
                           cfg.optimality_tolerance)
         if cfg.snopt_scale_option:
             options.SetOption(solver.solver_id(), "Scale option", cfg.snopt_scale_option)
+        if cfg.snopt_hessian_frequency > 0:
+            options.SetOption(solver.solver_id(), "Hessian frequency",
+                              int(cfg.snopt_hessian_frequency))
         if cfg.snopt_elastic_weight > 0:
             options.SetOption(solver.solver_id(), "Elastic weight",
                               float(cfg.snopt_elastic_weight))
