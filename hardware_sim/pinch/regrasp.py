@@ -219,8 +219,9 @@ def run_regrasp(*, scenario: Scenario, iterations: int = 3, r_goal=THESIS_GOAL,
     start = time.perf_counter()
     estimator = station_friction_estimator if loop in ("estimate", "both") else None
     planner_kwargs = dict(planner_kwargs or {})
-    if "config" not in planner_kwargs and scenario.planning.planner_config() is not None:
-        planner_kwargs["config"] = scenario.planning.planner_config()
+    config = scenario.planning.planner_config()
+    if config is not None:
+        planner_kwargs.setdefault("config", config)
     report = iterate_regrasp(executor, r_goal, iterations=iterations, planner=planner,
                              planner_kwargs=planner_kwargs, progress=after,
                              estimator=estimator)

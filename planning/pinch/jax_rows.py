@@ -354,11 +354,6 @@ class JaxRows:
         cfg, arm, p = problem.config, problem.arm, problem.params
         g = problem.gauge_rows
         lim = arm.limits
-        r_B_d = problem.sigma_d[:, None] * problem.path_dir
-        r_B_dd = (problem.sigma_dd[:, None] * problem.path_dir
-                  + (problem.sigma_d ** 2)[:, None] * problem.path_dir_d)
-        f = np.asarray
-
         def arr(v):
             return jnp.asarray(np.asarray(v, dtype=float))
 
@@ -368,8 +363,9 @@ class JaxRows:
             "g_over_m": arr(problem.g_over_m), "mass": float(p.object_mass),
             "inertia": float(p.object_inertia), "gravity": arr(p.gravity_wrench),
             "r_init": arr(problem.r_init), "r_goal": arr(problem.r_goal),
-            "r_B": arr(problem.r_B), "r_B_d": arr(r_B_d), "r_B_dd": arr(r_B_dd),
-            "onset": jnp.asarray(f(problem.onset_nodes, dtype=int)),
+            "r_B": arr(problem.r_B), "r_B_d": arr(problem.r_B_d),
+            "r_B_dd": arr(problem.r_B_dd),
+            "onset": jnp.asarray(np.asarray(problem.onset_nodes, dtype=int)),
             "bs": arr(g._bs), "scale": arr(g._scale), "bq_inv": arr(g._bq_inv),
             "stick_margin": float(cfg.stick_margin), "slip_margin": float(cfg.slip_margin),
             "position_margin": float(cfg.position_margin),

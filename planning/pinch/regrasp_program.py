@@ -399,6 +399,11 @@ class RegraspProblem:
         # sigma_d^2 * path_dir', with path_dir = delta + 4 (1 - 2 sigma) b.
         self.path_dir = delta[None] + (4.0 * (1.0 - 2.0 * self.sigma))[:, None] * bulge
         self.path_dir_d = np.broadcast_to(-8.0 * bulge, (len(tau), 3))
+        # So d r^B / d tau and d2 r^B / d tau2 at the nodes (constants; / T2, / T2^2 give
+        # the relative velocity and acceleration).
+        self.r_B_d = self.sigma_d[:, None] * self.path_dir
+        self.r_B_dd = (self.sigma_dd[:, None] * self.path_dir
+                       + (self.sigma_d**2)[:, None] * self.path_dir_d)
         if np.any(bulge):
             self._check_path(bulge)
         self.onset_nodes = np.nonzero(self.tau <= 0.25 + 1e-12)[0]
@@ -537,9 +542,7 @@ class RegraspProblem:
             qo2 = np.column_stack([pos, theta])
             qod2 = np.column_stack([vel, theta_d])
             qodd2 = np.column_stack([acc, theta_dd])
-        r_B_d = self.sigma_d[:, None] * self.path_dir
-        r_B_dd = (self.sigma_dd[:, None] * self.path_dir
-                  + (self.sigma_d**2)[:, None] * self.path_dir_d)
+        r_B_d, r_B_dd = self.r_B_d, self.r_B_dd
         if isinstance(t2, Dual):
             rel_d, rel_dd = _scale_rows(r_B_d, 1.0 / t2), _scale_rows(r_B_dd, 1.0 / (t2 * t2))
         else:

@@ -55,6 +55,12 @@ def timed_plan(r_init, r_goal, *, solver: str,
     return plan, time.perf_counter() - start, time.process_time() - cpu
 
 
+def _timed_variant(name: str, r_init, r_goal):
+    """timed_plan for a run name "solver" or "solver_jax" (the compiled rows)."""
+    solver, _, evaluator = name.partition("_")
+    return timed_plan(r_init, r_goal, solver=solver, evaluator=evaluator or "dual")
+
+
 def _percentiles(values) -> tuple[float, float, float]:
     values = np.asarray(values, float)
     if values.size == 0:
@@ -143,9 +149,7 @@ def bench_one_shot(quick: bool) -> bench.BenchResult:
     runs = {"snopt": [], "slsqp": [], "snopt_jax": []}
     for _ in range(repeats):  # alternate so machine noise hits all
         for solver in runs:
-            runs[solver].append(timed_plan(
-                THESIS_INIT, THESIS_GOAL, solver=solver.split("_")[0],
-                evaluator="jax" if solver.endswith("_jax") else "dual"))
+            runs[solver].append(_timed_variant(solver, THESIS_INIT, THESIS_GOAL))
     jax_runs = runs.pop("snopt_jax")
     plan = runs["snopt"][-1][0]
     baseline_plan = runs["slsqp"][-1][0]
@@ -312,9 +316,7 @@ def bench_replans(quick: bool) -> bench.BenchResult:
     runs = {"snopt": [], "slsqp": [], "snopt_jax": []}
     for r_init, r_goal in problems:
         for solver in runs:
-            runs[solver].append(timed_plan(
-                r_init, r_goal, solver=solver.split("_")[0],
-                evaluator="jax" if solver.endswith("_jax") else "dual"))
+            runs[solver].append(_timed_variant(solver, r_init, r_goal))
     jax_runs = runs.pop("snopt_jax")
     times = {s: [p.solve_time for p, _, _ in runs[s]] for s in runs}
     jax_times = [p.solve_time for p, _, _ in jax_runs]
