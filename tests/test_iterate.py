@@ -19,14 +19,22 @@ from planning.pinch.problems import THESIS_GOAL, THESIS_INIT, trial_initial_gras
 from planning.pinch.regrasp_program import PlannerConfig, plan_dynamic_regrasp
 
 ITERATIONS = 3
-# Executor seed of the convergence run: 8 s here (seed 0 is 18 s: one replan needs all
-# three starts). Measured with it, true errors to the goal (position norm, |theta|):
-# 24.6 -> 22.75 -> 19.99 -> 19.03 mm and 16.0 -> 14.3 -> 11.5 -> 10.8 deg, i.e. final /
-# initial = 0.77 and 0.68. The slow decrease is the under-estimated friction
-# (planning 0.16, true 0.17): the slide re-sticks early and undershoots (Sec. 4.7.1).
+# Executor seed of the convergence run. Measured with it (24 Dec, with the first solve's
+# early stop), true errors to the goal (position norm, |theta|): 24.6 -> 10.07 -> 4.64 ->
+# 0.74 mm and 16.0 -> 3.61 -> 0.48 -> 0.63 deg: the angle's third iteration is at the
+# executor's noise floor (measurement 0.5 mm / 0.2 deg std per axis, tracking 0.5 mm /
+# 0.15 deg: 3 sigma combined 3.0 mm / 0.75 deg), where the thesis too sees no further
+# improvement (Sec. 4.7.3), so the errors must fall only while they are above
+# NOISE_FLOOR and stay below it after. (Earlier plans gave 24.6 -> 22.75 -> 19.99 ->
+# 19.03 mm and 16.0 -> 14.3 -> 11.5 -> 10.8 deg.)
 CONVERGENCE_SEED = 1
 POSITION_RATIO_MAX = 0.85
 ANGLE_RATIO_MAX = 0.8
+# (position norm mm, |theta| deg): 3 sigma of what a replan cannot see or undo, the start's
+# measurement noise and the execution's tracking error (per axis, combined).
+_STD = np.hypot(AnalyticExecutorConfig().measurement_noise_std,
+                AnalyticExecutorConfig().tracking_error_std)
+NOISE_FLOOR = (3e3 * math.hypot(_STD[0], _STD[1]), 3 * math.degrees(_STD[2]))
 # Onset hold at 1e-4 m/s vs the exact model in a fast case (sharp slip onset at T1,
 # mu 0.17): measured 4.0e-6 m and 8.1e-5 rad (0.005 deg) in the final pose, linear in
 # the hold speed (1e-5 m/s: 4e-7 m); small beside the executor's 0.5 mm noise.
@@ -62,8 +70,9 @@ def test_error_to_the_goal_falls_over_the_iterations(report):
     errors = [_norms(report.records[0].error_before(THESIS_GOAL))]
     errors += [_norms(rec.error_after(THESIS_GOAL)) for rec in report.records]
     positions, angles = zip(*errors, strict=True)
-    assert all(b < a for a, b in pairwise(positions)), positions
-    assert all(b < a for a, b in pairwise(angles)), angles
+    for values, floor in ((positions, NOISE_FLOOR[0]), (angles, NOISE_FLOOR[1])):
+        assert all(b < a or (a <= floor and b <= floor)
+                   for a, b in pairwise(values)), (values, floor)
     assert positions[-1] < POSITION_RATIO_MAX * positions[0], positions
     assert angles[-1] < ANGLE_RATIO_MAX * angles[0], angles
     final = _norms(report.final_error)

@@ -164,6 +164,15 @@ class PlannerConfig:
     # within the limits is what matters, not the exact minimum of s).
     max_iterations: int = 300
     optimality_tolerance: float = 1e-4
+    # The first solve (SNOPT or IPOPT) stops at the first iterate within the limits (s
+    # <= limit_scale) whose program rows are all within this of their bounds, and the
+    # robust solve starts there (it restores feasibility to feasibility_tolerance
+    # itself); when the robust solve gives no plan, the first solve resumes from that
+    # point without the stop. 0 disables (every first solve runs to SNOPT's optimum).
+    # Why: the first 1e-6-feasible iterate within the limits is SNOPT's last (the 50
+    # feasible problems), but one within 1e-3 comes 30-60 % earlier; the rest of the
+    # solve lowers s, which the robust solve then spends again on the margin.
+    early_stop_tolerance: float = 1e-3
     # Fraction of the Table 4.1 velocity/acceleration limits a plan may use is
     # ``limit_scale`` (above); constraint tolerance used to declare success (in constraint units).
     feasibility_tolerance: float = 1e-6
@@ -234,6 +243,7 @@ class PlannerConfig:
             if not isinstance(value, int) or value < 0:
                 raise ValueError(f"{name} = {value!r} breaks 'an integer >= 0'")
         check_in_range("limit_scale", self.limit_scale, 0.1, 1.0)
+        check_in_range("early_stop_tolerance", self.early_stop_tolerance, 0.0, 0.1)
         check_in_range("snopt_elastic_weight", self.snopt_elastic_weight, 0.0)
         if not isinstance(self.snopt_hessian_frequency, int) or self.snopt_hessian_frequency < 0:
             raise ValueError(f"snopt_hessian_frequency = {self.snopt_hessian_frequency!r} "
@@ -427,6 +437,9 @@ class RegraspProblem:
         self.wz1 = self.S @ self.w_body[:, 2] / inertia  # int theta_ddot d tau (per T2)
         self.wz2 = self.S @ self.wz1
         self.g_over_m = params.gravity_wrench[:2] / params.object_mass
+        # ([z, s] bytes, robustify's result) of the robust solve run from an early-stopped
+        # first solve (see _finish_early).
+        self._robust_from_early = None
         self._check_reach()
 
     def _check_reach(self):
@@ -920,6 +933,11 @@ def _gauge(gls: GraspLimitSurface, wrench):
 # -- MathematicalProgram wrapper --------------------------------------------------------
 
 
+class _EarlyStop(Exception):
+    """Raised from the solver callback to end a first solve early (Drake re-raises it as
+    a RuntimeError once SNOPT has returned; the point is in _Evaluator.stop_point)."""
+
+
 class _Evaluator:
     """Caches one evaluation of all constraints per decision-variable value: the Dual
     rows of :meth:`RegraspProblem.program_rows`, or (``evaluator: jax``) the same rows
@@ -932,6 +950,12 @@ class _Evaluator:
         self.evaluations = 0
         self._jax = None
         self._layout = None  # (name, start, stop, lower, upper) of each group
+        # Early stop of a first solve (PlannerConfig.early_stop_tolerance): armed with the
+        # tolerance, the first new point [z, s] within it and within the limits is kept
+        # in stop_point and the solve is ended by raising _EarlyStop from the callback.
+        self.stop_tolerance = 0.0
+        self.stop_point = None
+        self.stop_reason = ""
 
     def values(self, z_float: np.ndarray) -> dict:
         """name -> (Dual value, lower, upper) of the program rows at z_float."""
@@ -940,7 +964,26 @@ class _Evaluator:
             self._values = self._evaluate(z_float)
             self._key = key
             self.evaluations += 1
+            if self.stop_tolerance > 0 and self.stop_point is None:
+                self._check_stop(z_float)
         return self._values
+
+    def _check_stop(self, z_float: np.ndarray) -> None:
+        cfg = self.problem.config
+        if z_float.shape[0] != 16 or not z_float[15] <= cfg.limit_scale:
+            return
+        times = z_float[:3]
+        if np.any(times < cfg.min_phase_time) or np.any(times > cfg.max_phase_time):
+            return
+        worst = 0.0
+        for name in CONSTRAINT_NAMES:
+            value, lower, upper = self._values[name]
+            value = _val(value)
+            worst = max(worst, float(np.max(lower - value)), float(np.max(value - upper)))
+        if worst <= self.stop_tolerance:
+            self.stop_point = np.array(z_float)
+            self.stop_reason = f"rows within {worst:.1e} of their bounds at s = {z_float[15]:.3f}"
+            raise _EarlyStop(self.stop_reason)
 
     def _evaluate(self, z_float: np.ndarray) -> dict:
         problem = self.problem
@@ -1100,9 +1143,12 @@ def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray, robust: bool,
 
 def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
                 x0: np.ndarray | None = None, robust: bool = False,
-                margin_cap: float | None = None, iterations: int | None = None):
+                margin_cap: float | None = None, iterations: int | None = None,
+                early_stop: bool = False):
     """One solve from a heuristic guess (or from x0); ``margin_cap`` bounds the robust
-    solve's m from above and ``iterations`` overrides the iteration budget."""
+    solve's m from above and ``iterations`` overrides the iteration budget. With
+    ``early_stop`` a first solve by SNOPT or IPOPT ends at the first iterate within
+    ``early_stop_tolerance`` (status ``kEarlyStop``; see PlannerConfig)."""
     x0 = _start(problem, guess) if x0 is None else x0
     cfg = problem.config
     if iterations is None:
@@ -1138,7 +1184,17 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
         options.SetOption(solver.solver_id(), "constr_viol_tol", 1e-8)
     if not solver.available():
         raise ValueError(f"solver = {cfg.solver!r} is not available in this pydrake build")
-    result = solver.Solve(prog, x0, options)
+    if early_stop and not robust and cfg.early_stop_tolerance > 0:
+        evaluator.stop_tolerance = cfg.early_stop_tolerance
+    try:
+        result = solver.Solve(prog, x0, options)
+    except (_EarlyStop, RuntimeError):
+        # IPOPT's wrapper passes the callback's _EarlyStop on; SNOPT's re-raises it as a
+        # RuntimeError (with the message) once SNOPT has returned.
+        if evaluator.stop_point is None:
+            raise
+        return (evaluator.stop_point, True, f"kEarlyStop ({evaluator.stop_reason})",
+                evaluator.evaluations)
     x = result.GetSolution(xs)
     status = str(result.get_solution_result()).split(".")[-1]
     if not result.is_success():
@@ -1201,8 +1257,11 @@ def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None,
     stats["gave_up"] = ""
     for attempt, g in enumerate(guesses):
         t0 = time.perf_counter()
-        x, ok, status, evaluations = _solve_once(problem, g)
+        x, ok, status, evaluations = _solve_once(problem, g, early_stop=True)
         times[f"solve_start{attempt + 1}"] = time.perf_counter() - t0
+        if status.startswith("kEarlyStop"):
+            x, status, more = _finish_early(problem, x, status, times)
+            evaluations += more
         stats["starts_tried"] = stats.get("starts_tried", 0) + 1
         total_evaluations += evaluations
         good = _acceptable(problem, x)
@@ -1224,6 +1283,27 @@ def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None,
     return x, ok, status, total_evaluations, time.perf_counter() - start
 
 
+def _finish_early(problem: RegraspProblem, x: np.ndarray, status: str, times: dict):
+    """A first solve stopped early at x = [z, s] (within early_stop_tolerance and the
+    limits): the robust solve from there. When it gives a plan, returns its [z, s] (within
+    feasibility_tolerance) and keeps its result for :func:`robustify`, which returns it
+    for that x without solving again; otherwise the first solve resumes from x without
+    the stop. Returns (x, status, evaluations)."""
+    t0 = time.perf_counter()
+    robust = robustify(problem, x)
+    times["robust_solve"] = times.get("robust_solve", 0.0) + time.perf_counter() - t0
+    xr, status_r, evaluations, _ = robust
+    if xr is not None:
+        out = np.array(xr[:16])
+        problem._robust_from_early = (out.tobytes(), (xr, status_r, 0, 0.0))
+        return out, status + ", then the robust solve from there", evaluations
+    t0 = time.perf_counter()
+    xp, _, status_p, more = _solve_once(problem, x0=x)
+    times["resumed_solve"] = times.get("resumed_solve", 0.0) + time.perf_counter() - t0
+    return (xp, f"{status}; the robust solve from there gave no plan ({status_r}); "
+            f"resumed: {status_p}", evaluations + more)
+
+
 def robustify(problem: RegraspProblem, x: np.ndarray):
     """Second solve: maximise the slip margin m with s <= limit_scale, from a plan x = [z, s].
 
@@ -1237,6 +1317,10 @@ def robustify(problem: RegraspProblem, x: np.ndarray):
     start = time.perf_counter()
     if cfg.max_slip_margin <= cfg.slip_margin:
         return None, "robust solve disabled", 0, 0.0
+    cached = getattr(problem, "_robust_from_early", None)
+    if cached is not None and cached[0] == np.asarray(x[:16], float).tobytes():
+        # Solved already from the early-stopped first solve (its effort counted there).
+        return cached[1]
     x0 = np.concatenate([x[:15], [min(float(x[15]), cfg.limit_scale), cfg.slip_margin]])
     xr, ok, status, evaluations = _solve_once(problem, x0=x0, robust=True)
     if (cfg.robust_restore_iterations > 0 and np.all(np.isfinite(xr))
@@ -1337,7 +1421,8 @@ def plan_dynamic_regrasp(
         ))
     t0 = time.perf_counter()
     xr, status_r, evaluations_r, elapsed_r = robustify(problem, x)
-    stats["stage_times"]["robust_solve"] = time.perf_counter() - t0
+    stats["stage_times"]["robust_solve"] = (stats["stage_times"].get("robust_solve", 0.0)
+                                            + time.perf_counter() - t0)
     stats["evaluations"] += evaluations_r
     elapsed += elapsed_r
     evaluations += evaluations_r
