@@ -15,7 +15,7 @@ from drake_slide.params import PinchGraspParams
 from drake_slide.pinch_sim import HandMotion, simulate_pinch
 from planning.pinch.arm3r import Arm3R
 from planning.pinch.plan import load_plan
-from planning.pinch.problems import THESIS_GOAL, THESIS_INIT
+from planning.pinch.problems import THESIS_GOAL, THESIS_INIT, random_problems
 from planning.pinch.regrasp_program import (
     PlannerConfig,
     RegraspProblem,
@@ -115,18 +115,22 @@ def test_a_detour_off_the_plate_is_refused_before_any_solve():
                        config=PlannerConfig(slide_bulge=(0.0, -0.025)))
 
 
-def test_a_refine_that_fails_from_the_coarse_plan_solves_afresh():
-    # random_problems(20, seed=0)[9]: the straight path needs more than the limits; the
-    # first detour's plan breaks the joint-1 acceleration limit between the samples, and
-    # so does its refinement started from it; the finer program solved from the
-    # heuristic guesses gives a valid plan (measured: 478 evaluations).
-    r_init = np.array([1.107441700970e-02, 1.267716123786e-03, 3.009116491434e+00])
+@pytest.mark.parametrize("r_init", [
+    # random_problems(20, seed=0)[9] as printed to 13 digits (22 Dec: the first detour's
+    # plan broke joint 1's acceleration limit between the samples, so did its refinement
+    # started from it; the finer program solved afresh gave a valid plan), and exactly
+    # (24 Dec, in a fresh venv: valid only at 4x the samples, the second refine level).
+    # Which level solves it depends on SNOPT's path, which round-off changes: the test
+    # asks for a refined, valid plan, not for the path.
+    np.array([1.107441700970e-02, 1.267716123786e-03, 3.009116491434e+00]),
+    random_problems(20, seed=0)[9][0],
+], ids=["rounded", "exact"])
+def test_random_problem_9_plans_valid_after_refinement(r_init):
     plan = plan_dynamic_regrasp(r_init, THESIS_GOAL)
     assert plan.success, plan.reason
     assert plan.validation.valid, plan.validation.failures
-    assert "refined afresh" in plan.reason
-    assert "refined from the coarse plan" in plan.solver_status
-    assert any(k.startswith("refine_afresh_") for k in plan.stage_times)
+    assert "refined" in plan.reason and "x the samples" in plan.solver_status
+    assert any(k.startswith("refine") for k in plan.stage_times)
 
 
 def test_a_detour_that_would_stop_the_relative_motion_is_refused():

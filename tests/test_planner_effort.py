@@ -279,3 +279,9 @@ def test_early_stop_without_a_robust_plan_resumes_the_first_solve():
 def test_bad_early_stop_tolerance_is_refused(tolerance):
     with pytest.raises(ValueError, match="early_stop_tolerance"):
         PlannerConfig(early_stop_tolerance=tolerance)
+
+
+@pytest.mark.parametrize("levels", [-1, 1.5, "2"])
+def test_bad_refine_levels_are_refused(levels):
+    with pytest.raises(ValueError, match=r"refine_levels = .* breaks 'an integer >= 0'"):
+        PlannerConfig(refine_levels=levels)

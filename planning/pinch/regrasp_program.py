@@ -173,6 +173,12 @@ class PlannerConfig:
     # feasible problems), but one within 1e-3 comes 30-60 % earlier; the rest of the
     # solve lowers s, which the robust solve then spends again on the margin.
     early_stop_tolerance: float = 1e-3
+    # A plan that holds its constraints at the samples but breaks one between them (the
+    # validation) is re-solved with the samples doubled, up to this many times (each
+    # level from the previous level's plan, then afresh; 0 = no refinement, the plan
+    # fails). Why 2: random problem 9 (a detoured slide) still breaks joint 1's
+    # acceleration limit by 0.82 rad/s^2 between the samples at 2x, and plans valid at 4x.
+    refine_levels: int = 2
     # Fraction of the Table 4.1 velocity/acceleration limits a plan may use is
     # ``limit_scale`` (above); constraint tolerance used to declare success (in constraint units).
     feasibility_tolerance: float = 1e-6
@@ -238,7 +244,7 @@ class PlannerConfig:
         check_in_range("slip_margin", self.slip_margin, 0.0, 5.0)
         check_in_range("max_slip_margin", self.max_slip_margin, 0.0, 5.0)
         check_in_range("robust_restore_fraction", self.robust_restore_fraction, 0.0, 1.0)
-        for name in ("robust_max_iterations", "robust_restore_iterations"):
+        for name in ("robust_max_iterations", "robust_restore_iterations", "refine_levels"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 0:
                 raise ValueError(f"{name} = {value!r} breaks 'an integer >= 0'")
@@ -1449,15 +1455,11 @@ def plan_dynamic_regrasp(
             validation = plan.validation = validate_plan(
                 plan, joint_margins=exact_joint_margins(problem, plan.decision_variables))
             stats["stage_times"]["validation"] = time.perf_counter() - t0
-        if not validation.valid and refine:
-            # Constraints hold at the samples but not everywhere: re-solve once with twice
-            # the samples, starting from this solution.
-            finer = dataclasses.replace(
-                problem.config, n_stick_samples=2 * config.n_stick_samples,
-                n_slide_nodes=2 * config.n_slide_nodes,
-            )
+        if not validation.valid and refine and config.refine_levels > 0:
+            # Constraints hold at the samples but not everywhere: re-solve with twice the
+            # samples (up to refine_levels times), starting from this solution.
             t0 = time.perf_counter()
-            out = _refined(problem, finer, z, elapsed, knot_dt, base, validation, stats)
+            out = _refined(problem, z, elapsed, knot_dt, base, validation, stats)
             stats["stage_times"]["refine"] = time.perf_counter() - t0
             return record(out)
         if not validation.valid:
@@ -1556,56 +1558,73 @@ def binding_constraints(problem: RegraspProblem, x: np.ndarray, *, tol: float = 
     return [name for name in CONSTRAINT_NAMES if float(np.min(values[name])) <= tol]
 
 
-def _refined(problem, config, z, elapsed, knot_dt, base, first_validation, stats):
-    """Re-solve with the finer samples of ``config``: from the coarse solution z first,
-    then, when that gives no valid plan, afresh from the heuristic guesses (random
-    problem 9, a detoured slide: refined from z its joint-1 acceleration still broke the
-    limit between the samples; afresh the finer program found a valid plan in 478
-    evaluations). Returns the valid plan, or a failure with the last validation."""
+def _refined(problem, z, elapsed, knot_dt, base, first_validation, stats):
+    """Re-solve with the samples doubled (level 1), and doubled again while the plan still
+    fails validation (up to ``refine_levels``): at each level from the previous level's
+    plan first, then, when that gives no valid plan, afresh from the heuristic guesses.
+    Measured on random problem 9 (a detoured slide): refined from z its joint-1
+    acceleration still broke the limit between the samples (22 Dec: afresh at 2x found a
+    valid plan in 478 evaluations; 24 Dec, in a fresh venv whose round-off changes
+    SNOPT's path, not: 0.82 rad/s^2 over, valid at 4x). Returns the valid plan, or a
+    failure with the last validation."""
     from planning.pinch.validation import validate_plan
 
-    finer = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
-                           arm=problem.arm, config=config)
+    config = problem.config
     status_so_far = base["solver_status"]
-    for attempt in ("from the coarse plan", "afresh"):
-        if attempt == "afresh":
-            x, ok, status, evaluations, more = _solve_into(finer, stats, "refine_afresh_")
-        else:
-            x, ok, status, evaluations, more = solve_program(finer, guess=z, stats=stats)
-        elapsed += more
-        zr = x[:15]
-        res = residuals(finer, zr)
-        res["utilisation"] = float(x[15])
-        res["slip_margin"] = config.slip_margin
-        feasible = all(v <= config.feasibility_tolerance for k, v in res.items()
-                       if k not in ("utilisation", "slip_margin"))
-        if feasible:
-            xr, _, evaluations_r, more = robustify(finer, x)
-            stats["evaluations"] += evaluations_r
+    start_z = z
+    for level in range(1, config.refine_levels + 1):
+        factor = 2 ** level
+        finer_config = dataclasses.replace(
+            config, n_stick_samples=factor * config.n_stick_samples,
+            n_slide_nodes=factor * config.n_slide_nodes)
+        finer = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
+                               arm=problem.arm, config=finer_config)
+        prefix = "refine_" if level == 1 else f"refine{level}_"
+        next_z = start_z
+        for attempt in ("from the coarser plan", "afresh"):
+            if attempt == "afresh":
+                x, ok, status, evaluations, more = _solve_into(finer, stats, prefix + "afresh_")
+            else:
+                x, ok, status, evaluations, more = solve_program(finer, guess=start_z,
+                                                                 stats=stats)
             elapsed += more
-            if xr is not None:
-                zr = xr[:15]
-                res = residuals(finer, zr)
-                res["utilisation"], res["slip_margin"] = float(xr[15]), float(xr[16])
-        status_so_far += f"; refined {attempt}: " + status
-        base = dict(base, solver_status=status_so_far, solve_time=elapsed,
-                    constraint_residuals=res, decision_variables=zr)
-        failures = [k for k, v in res.items()
-                    if k not in ("utilisation", "slip_margin") and v > config.feasibility_tolerance]
-        if failures:
-            continue
-        plan, unreachable = _built(finer, zr, knot_dt=knot_dt, **base)
-        if plan is None:
-            first_validation = unreachable
-            continue
-        plan.validation = validate_plan(
-            plan, joint_margins=exact_joint_margins(finer, plan.decision_variables))
-        if plan.validation.valid:
-            plan.reason = (f"solved by {config.solver} in {elapsed:.3f} s, refined "
-                           f"{attempt} to {config.n_stick_samples}/{config.n_slide_nodes} "
-                           "samples")
-            return plan
-        first_validation = plan.validation
+            zr = x[:15]
+            res = residuals(finer, zr)
+            res["utilisation"] = float(x[15])
+            res["slip_margin"] = config.slip_margin
+            feasible = all(v <= config.feasibility_tolerance for k, v in res.items()
+                           if k not in ("utilisation", "slip_margin"))
+            if feasible:
+                xr, _, evaluations_r, more = robustify(finer, x)
+                stats["evaluations"] += evaluations_r
+                elapsed += more
+                if xr is not None:
+                    zr = xr[:15]
+                    res = residuals(finer, zr)
+                    res["utilisation"], res["slip_margin"] = float(xr[15]), float(xr[16])
+            status_so_far += f"; refined {attempt} to {factor}x the samples: " + status
+            base = dict(base, solver_status=status_so_far, solve_time=elapsed,
+                        constraint_residuals=res, decision_variables=zr)
+            failures = [k for k, v in res.items()
+                        if k not in ("utilisation", "slip_margin")
+                        and v > config.feasibility_tolerance]
+            if failures:
+                continue
+            plan, unreachable = _built(finer, zr, knot_dt=knot_dt, **base)
+            if plan is None:
+                first_validation = unreachable
+                continue
+            plan.validation = validate_plan(
+                plan, joint_margins=exact_joint_margins(finer, plan.decision_variables))
+            if plan.validation.valid:
+                plan.reason = (f"solved by {config.solver} in {elapsed:.3f} s, refined "
+                               f"{attempt} to {finer_config.n_stick_samples}/"
+                               f"{finer_config.n_slide_nodes} samples")
+                return plan
+            first_validation = plan.validation
+            if next_z is start_z:
+                next_z = zr  # the next level starts from this level's first feasible plan
+        start_z = next_z
     return DynamicRegraspPlan(
         success=False,
         reason="plan failed validation: " + "; ".join(first_validation.failures),
