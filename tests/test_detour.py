@@ -102,6 +102,8 @@ def test_detours_start_toward_the_centre_of_mass():
     (dict(detour_size=-1e-3), "detour_size"),
     (dict(max_detours=9), "max_detours = 9 breaks"),
     (dict(max_detours=1.5), "max_detours = 1.5 breaks"),
+    (dict(detour_growth=-1.0), "detour_growth = -1.0 breaks"),
+    (dict(detour_growth=5.0), "detour_growth = 5.0 breaks"),
 ])
 def test_bad_detour_settings_are_refused(config, match):
     with pytest.raises(ValueError, match=match):
@@ -131,6 +133,19 @@ def test_random_problem_9_plans_valid_after_refinement(r_init):
     assert plan.validation.valid, plan.validation.failures
     assert "refined" in plan.reason and "x the samples" in plan.solver_status
     assert any(k.startswith("refine") for k in plan.stage_times)
+
+
+def test_random_problem_14_plans_along_a_grown_detour():
+    # random_problems(20, seed=0)[14]: the straight path converges to 2.51 x Table 4.1 and
+    # the best 8 mm detour needs 0.91 x (allowed 0.9); bowed 1.5 x further it plans
+    # (24 Dec: [8.5, -8.5] mm, valid after refinement). Before detour_growth it was the
+    # benchmark's one failure, reported as probably infeasible.
+    r_init, r_goal = random_problems(20, seed=0)[14]
+    plan = plan_dynamic_regrasp(r_init, r_goal)
+    assert plan.success, plan.reason
+    assert plan.validation.valid, plan.validation.failures
+    assert "detoured slide path" in plan.solver_status
+    assert np.hypot(*plan.slide_bulge) > PlannerConfig().detour_size
 
 
 def test_a_detour_that_would_stop_the_relative_motion_is_refused():

@@ -149,6 +149,12 @@ class PlannerConfig:
     # utilisation by 1.1-1.9 x, the best detour of random problem 14 by 2.8 x, from 2.51
     # to 0.91 x Table 4.1; a problem needing 12.6 x is hopeless).
     detour_below_utilisation: float = 4.0
+    # When no detour is within the limits, the one that came nearest is tried once more
+    # at detour_growth x detour_size if it needed at most give_up_utilisation x
+    # limit_scale (<= 1 disables). Measured on random problem 14: its best 8 mm detour
+    # (-45 deg) needs 0.91 x Table 4.1 (allowed 0.9), at 11 and 14 mm (-45 and -60 deg)
+    # it plans and validates; at 4 mm it needs more (1.03-1.15 x).
+    detour_growth: float = 1.5
     # Solve from up to this many best-scored guesses until one is within the limits.
     max_starts: int = 3
     # Relative poses closer than this are "already there" [m, rad].
@@ -260,6 +266,8 @@ class PlannerConfig:
             raise ValueError(f"slide_bulge = {list(self.slide_bulge)} m breaks '|slide_bulge| <= "
                              f"{MAX_SLIDE_BULGE:g} m' (the object is 0.12 m x 0.09 m)")
         check_in_range("detour_size", self.detour_size, 0.0, MAX_SLIDE_BULGE)
+        check_in_range("detour_growth", self.detour_growth, 0.0,
+                       MAX_SLIDE_BULGE / max(self.detour_size, 1e-9))
         check_in_range("detour_below_utilisation", self.detour_below_utilisation, 0.0)
         if not isinstance(self.max_detours, int) or not 0 <= self.max_detours <= 8:
             raise ValueError(f"max_detours = {self.max_detours!r} breaks 'an integer in [0, 8]'")
@@ -1500,25 +1508,40 @@ def detour_bulges(problem: RegraspProblem) -> list:
 
 def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
     """Solve the problem again along the detoured sliding paths of :func:`detour_bulges`
-    (one RegraspProblem each, same 15 variables) until one is within the limits.
+    (one RegraspProblem each, same 15 variables) until one is within the limits; when none
+    is, the nearest miss once more bowed ``detour_growth`` times further (if it needed at
+    most ``give_up_utilisation`` x ``limit_scale``).
 
     Returns {"found": (problem, x, status) or None, "evaluations", "seconds", "report"};
     the stage times go into stats["stage_times"] as ``detour<k>_<stage>``.
     """
     start = time.perf_counter()
+    cfg = problem.config
     evaluations = 0
     tried, off = [], 0
     k = 0
-    for bulge in detour_bulges(problem):
-        if k == problem.config.max_detours:
-            break
+    nearest = (math.inf, None)  # (utilisation, bulge) of the best detour tried
+    candidates = iter(detour_bulges(problem))
+    grown = False
+    while True:
+        bulge = next(candidates, None) if k < cfg.max_detours else None
+        if bulge is None:
+            # The nearest miss once more, bowed further (PlannerConfig.detour_growth).
+            util, best = nearest
+            if (grown or best is None or cfg.detour_growth <= 1.0
+                    or util > cfg.give_up_utilisation * cfg.limit_scale):
+                break
+            grown = True
+            bulge = (best[0] * cfg.detour_growth, best[1] * cfg.detour_growth)
         label = f"[{bulge[0] * 1e3:.1f}, {bulge[1] * 1e3:.1f}] mm"
         try:
             detour = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
                                     arm=problem.arm,
-                                    config=dataclasses.replace(problem.config, slide_bulge=bulge))
+                                    config=dataclasses.replace(cfg, slide_bulge=bulge))
         except ValueError:
             off += 1  # the detour leaves the allowed grasps: not a candidate
+            if grown:
+                break
             continue
         k += 1
         x, _, status, n, _ = _solve_into(detour, stats, f"detour{k}_")
@@ -1529,6 +1552,8 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
                     "seconds": time.perf_counter() - start, "report": ""}
         util = float(x[15]) if np.all(np.isfinite(x)) else math.inf
         tried.append(f"{label}: {util:.2f} x")
+        if util < nearest[0]:
+            nearest = (util, bulge)
     report = ""
     if tried or off:
         report = ("detoured slide paths (slide_bulge) tried too: " + (", ".join(tried) or "none")
