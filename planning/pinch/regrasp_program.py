@@ -989,11 +989,7 @@ class _Evaluator:
         times = z_float[:3]
         if np.any(times < cfg.min_phase_time) or np.any(times > cfg.max_phase_time):
             return
-        worst = 0.0
-        for name in CONSTRAINT_NAMES:
-            value, lower, upper = self._values[name]
-            value = _val(value)
-            worst = max(worst, float(np.max(lower - value)), float(np.max(value - upper)))
+        worst = max(0.0, *_row_excess(self._values).values())
         if worst <= self.stop_tolerance:
             self.stop_point = np.array(z_float)
             self.stop_reason = f"rows within {worst:.1e} of their bounds at s = {z_float[15]:.3f}"
@@ -1222,19 +1218,24 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
     return x, bool(result.is_success()), status, evaluator.evaluations
 
 
+def _row_excess(rows: dict) -> dict:
+    """name -> the most any row of that group is outside its bounds (<= 0: all inside),
+    from the (value, lower, upper) of :meth:`RegraspProblem.program_rows`."""
+    out = {}
+    for name in CONSTRAINT_NAMES:
+        value, lower, upper = rows[name]
+        value = _val(value)
+        out[name] = max(float(np.max(lower - value)), float(np.max(value - upper)))
+    return out
+
+
 def _violated_groups(problem: RegraspProblem, x: np.ndarray, tol: float) -> list:
     """Names of the constraint groups with a row outside its bounds by more than tol at
     x (what ``GetInfeasibleConstraintNames`` reports for separate constraints)."""
     if not np.all(np.isfinite(x)):
         return []
-    rows = problem.program_rows(np.asarray(x, float))
-    out = []
-    for name in CONSTRAINT_NAMES:
-        value, lower, upper = rows[name]
-        value = _val(value)
-        if np.any(value < lower - tol) or np.any(value > upper + tol):
-            out.append(name)
-    return sorted(out)
+    excess = _row_excess(problem.program_rows(np.asarray(x, float)))
+    return sorted(name for name, e in excess.items() if e > tol)
 
 
 def _acceptable(problem: RegraspProblem, x: np.ndarray) -> bool:
@@ -1519,20 +1520,11 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
     cfg = problem.config
     evaluations = 0
     tried, off = [], 0
-    k = 0
     nearest = (math.inf, None)  # (utilisation, bulge) of the best detour tried
-    candidates = iter(detour_bulges(problem))
-    grown = False
-    while True:
-        bulge = next(candidates, None) if k < cfg.max_detours else None
-        if bulge is None:
-            # The nearest miss once more, bowed further (PlannerConfig.detour_growth).
-            util, best = nearest
-            if (grown or best is None or cfg.detour_growth <= 1.0
-                    or util > cfg.give_up_utilisation * cfg.limit_scale):
-                break
-            grown = True
-            bulge = (best[0] * cfg.detour_growth, best[1] * cfg.detour_growth)
+
+    def attempt(bulge):
+        """Solve along one bulge: the found tuple, or None (and the miss recorded)."""
+        nonlocal evaluations, off, nearest
         label = f"[{bulge[0] * 1e3:.1f}, {bulge[1] * 1e3:.1f}] mm"
         try:
             detour = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
@@ -1540,20 +1532,30 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
                                     config=dataclasses.replace(cfg, slide_bulge=bulge))
         except ValueError:
             off += 1  # the detour leaves the allowed grasps: not a candidate
-            if grown:
-                break
-            continue
-        k += 1
-        x, _, status, n, _ = _solve_into(detour, stats, f"detour{k}_")
+            return None
+        x, _, status, n, _ = _solve_into(detour, stats, f"detour{len(tried) + 1}_")
         evaluations += n
         if _acceptable(detour, x):
-            status += f"; detoured slide path, slide_bulge {label}"
-            return {"found": (detour, x, status), "evaluations": evaluations,
-                    "seconds": time.perf_counter() - start, "report": ""}
+            return detour, x, status + f"; detoured slide path, slide_bulge {label}"
         util = float(x[15]) if np.all(np.isfinite(x)) else math.inf
         tried.append(f"{label}: {util:.2f} x")
         if util < nearest[0]:
             nearest = (util, bulge)
+        return None
+
+    found = None
+    for bulge in detour_bulges(problem):
+        if found is not None or len(tried) == cfg.max_detours:
+            break
+        found = attempt(bulge)
+    util, best = nearest
+    if (found is None and best is not None and cfg.detour_growth > 1.0
+            and util <= cfg.give_up_utilisation * cfg.limit_scale):
+        # The nearest miss once more, bowed further (PlannerConfig.detour_growth).
+        found = attempt((best[0] * cfg.detour_growth, best[1] * cfg.detour_growth))
+    if found is not None:
+        return {"found": found, "evaluations": evaluations,
+                "seconds": time.perf_counter() - start, "report": ""}
     report = ""
     if tried or off:
         report = ("detoured slide paths (slide_bulge) tried too: " + (", ".join(tried) or "none")
