@@ -28,6 +28,13 @@ GOAL_TOLERANCE = (5e-4, math.radians(0.5))
 # Slip may start/stop this close to the planned phase boundaries [s] (the simulator's
 # event location and the knot spline of the hand motion resolve them to ~1e-6 s).
 EVENT_TOLERANCE = 2e-3
+# Tolerances of the slide's integration in the validation (the simulator's defaults are
+# 1e-10 / 1e-13, for the model-vs-physics comparisons). Measured on 15 plans of the
+# feasible-by-construction set: the final r_f^B moves by at most 1.8e-6 (m, rad) against
+# the 5e-4 tolerance, the same valid/invalid verdicts, and the validation takes 0.18
+# instead of 0.30 s (median; it was ~15 % of a plan's time). 1e-7 saves little more
+# (0.15 s) and moves the final pose by up to 1.7e-5.
+VALIDATION_RTOL, VALIDATION_ATOL = 1e-8, 1e-11
 
 
 def validate_plan(plan: DynamicRegraspPlan, *, joint_margins=None, mu: float | None = None,
@@ -42,7 +49,8 @@ def validate_plan(plan: DynamicRegraspPlan, *, joint_margins=None, mu: float | N
     failures = []
     t1, t2, _ = plan.phase_times
     hand = HandMotion.from_trajectory(plan.q_hand, breaks=(t1, t1 + t2))
-    sim = simulate_pinch(hand, plan.r_init, plan.params, mu=mu, settle_time=0.5)
+    sim = simulate_pinch(hand, plan.r_init, plan.params, mu=mu, settle_time=0.5,
+                         rtol=VALIDATION_RTOL, atol=VALIDATION_ATOL)
     if not sim.success:
         failures.append(f"forward simulation failed: {sim.reason}")
     error = sim.final_r_f_B - plan.r_goal
