@@ -285,3 +285,31 @@ def test_bad_early_stop_tolerance_is_refused(tolerance):
 def test_bad_refine_levels_are_refused(levels):
     with pytest.raises(ValueError, match=r"refine_levels = .* breaks 'an integer >= 0'"):
         PlannerConfig(refine_levels=levels)
+
+
+def test_robust_step_limit_reaches_snopt(thesis_plan, thesis_problem):
+    """The robust solve's first QP step jumps the slip margin from its floor toward the
+    cap; SNOPT's "Major step limit" shortens it: with a tiny limit three iterations move
+    m by almost nothing, without a limit they move it far."""
+    from dataclasses import replace
+
+    from planning.pinch.regrasp_program import _solve_once
+
+    cfg = thesis_problem.config
+    x0 = np.concatenate([thesis_plan.decision_variables,
+                         [thesis_plan.constraint_residuals["utilisation"], cfg.slip_margin]])
+
+    def margin_after(limit):
+        problem = RegraspProblem(THESIS_INIT, THESIS_GOAL, params=PinchGraspParams(),
+                                 arm=Arm3R(), config=replace(cfg, robust_step_limit=limit))
+        x = _solve_once(problem, x0=x0, robust=True, iterations=3)[0]
+        return float(x[16])
+
+    assert margin_after(1e-6) - cfg.slip_margin < 0.01
+    assert margin_after(0.0) - cfg.slip_margin > 0.1
+
+
+@pytest.mark.parametrize("limit", [-0.1, float("nan"), 20.0])
+def test_bad_robust_step_limit_is_refused(limit):
+    with pytest.raises(ValueError, match="robust_step_limit"):
+        PlannerConfig(robust_step_limit=limit)

@@ -111,6 +111,20 @@ class PlannerConfig:
     # Major-iteration budget of that robust solve (its result is kept only if feasible
     # and better, so it need not converge tightly).
     robust_max_iterations: int = 60
+    # SNOPT "Major step limit" of the robust solve and its restoration (0: SNOPT's
+    # default, 2): a line search's step is at most this times (1 + |x|). Why: the robust
+    # solve starts with SNOPT's identity Hessian, and its first QP step sends m from the
+    # floor to near max_slip_margin at once, landing far outside the rows (worst row
+    # 0.3-17 in their units from 1e-3); then it crawls to its iteration limit (the
+    # evaluation traces of the 50 feasible problems). Measured (24 Dec, plans with
+    # validation, alternating 0 / 0.05 / 0.02, the same process): the 50 feasible
+    # problems 50/50 each, evaluations median 272 -> 241 / 222, p95 1137 -> 842 / 973,
+    # fewer on 37 / 34 of 50; wall mean 3.88 -> 3.54 / 3.70 s, p95 10.3 -> 8.0 / 9.4 s,
+    # median 2.6 s all three; slip margin mean 0.434 -> 0.422 / 0.435 (three problems
+    # at the 0.1 floor with 0.05, none before). random20 20/20 either way (evaluations
+    # median 358 -> 331); replans p95 1.88 -> 1.65 s; the thesis plan the same (72 -> 71
+    # evaluations, margin 0.50).
+    robust_step_limit: float = 0.05
     # When that solve stops (iteration limit) at a point slightly outside the constraints
     # with a larger margin m_r, a restoration solve of at most this many major iterations
     # from there, with m capped at slip_margin + robust_restore_fraction (m_r -
@@ -256,6 +270,7 @@ class PlannerConfig:
                 raise ValueError(f"{name} = {value!r} breaks 'an integer >= 0'")
         check_in_range("limit_scale", self.limit_scale, 0.1, 1.0)
         check_in_range("early_stop_tolerance", self.early_stop_tolerance, 0.0, 0.1)
+        check_in_range("robust_step_limit", self.robust_step_limit, 0.0, 10.0)
         check_in_range("snopt_elastic_weight", self.snopt_elastic_weight, 0.0)
         if not isinstance(self.snopt_hessian_frequency, int) or self.snopt_hessian_frequency < 0:
             raise ValueError(f"snopt_hessian_frequency = {self.snopt_hessian_frequency!r} "
@@ -1180,6 +1195,9 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
                           cfg.optimality_tolerance)
         if cfg.snopt_scale_option:
             options.SetOption(solver.solver_id(), "Scale option", cfg.snopt_scale_option)
+        if robust and cfg.robust_step_limit > 0:
+            options.SetOption(solver.solver_id(), "Major step limit",
+                              float(cfg.robust_step_limit))
         if cfg.snopt_hessian_frequency > 0:
             options.SetOption(solver.solver_id(), "Hessian frequency",
                               int(cfg.snopt_hessian_frequency))
