@@ -419,6 +419,14 @@ class PinchGrasp:
         times)."""
         px, py = float(p_rel[0]), float(p_rel[1])
         vx, vy, w = float(v[0]), float(v[1]), float(v[2])
+        size = max(abs(vx), abs(vy), abs(w))
+        if size == 0.0:
+            # (The batch path gives nan there.) Coulomb friction of a zero twist is
+            # set-valued: the caller must supply the slip direction, as the simulator does.
+            raise ValueError("v = [0, 0, 0] has no direction: the friction wrench of a "
+                             "zero relative twist is set-valued (pass the slip direction)")
+        # Only v's direction matters; scaled so that a tiny twist does not underflow.
+        vx, vy, w = vx / size, vy / size, w / size
         gamma = math.hypot(px, py)
         cy, sy = (px / gamma, py / gamma) if gamma > 0 else (0.0, 1.0)
         unit = math.hypot(cy, sy)  # != 1 when p_rel is denormal (few significant bits)

@@ -20,6 +20,7 @@ from planning.pinch.regrasp_program import (
     PlannerConfig,
     RegraspProblem,
     detour_bulges,
+    grown_detour,
     plan_dynamic_regrasp,
 )
 
@@ -117,35 +118,44 @@ def test_a_detour_off_the_plate_is_refused_before_any_solve():
                        config=PlannerConfig(slide_bulge=(0.0, -0.025)))
 
 
-@pytest.mark.parametrize("r_init", [
-    # random_problems(20, seed=0)[9] as printed to 13 digits (22 Dec: the first detour's
-    # plan broke joint 1's acceleration limit between the samples, so did its refinement
-    # started from it; the finer program solved afresh gave a valid plan), and exactly
-    # (24 Dec, in a fresh venv: valid only at 4x the samples, the second refine level).
-    # Which level solves it depends on SNOPT's path, which round-off changes: the test
-    # asks for a refined, valid plan, not for the path.
-    np.array([1.107441700970e-02, 1.267716123786e-03, 3.009116491434e+00]),
-    random_problems(20, seed=0)[9][0],
-], ids=["rounded", "exact"])
-def test_random_problem_9_plans_valid_after_refinement(r_init):
-    plan = plan_dynamic_regrasp(r_init, THESIS_GOAL)
+def test_coarsely_sampled_plan_is_refined_to_a_valid_plan():
+    """At the fewest samples allowed (4 per sticking phase, 8 slide nodes) the thesis plan
+    holds its limits at the samples but breaks one between them; the refinement re-solves
+    at twice the samples and validates. (Random problem 9 of random_problems(20, seed=0)
+    needed the refinement too, at 2x or 4x depending on SNOPT's path, and with another
+    CPU's round-off, simulated by OPENBLAS_CORETYPE=Sandybridge and
+    NPY_DISABLE_CPU_FEATURES=X86_V3, its rounded input found no plan: too fragile for a
+    test. This case refines on both.)"""
+    config = PlannerConfig(n_stick_samples=4, n_slide_nodes=8)
+    plan = plan_dynamic_regrasp(THESIS_INIT, THESIS_GOAL, config=config)
     assert plan.success, plan.reason
     assert plan.validation.valid, plan.validation.failures
     assert "refined" in plan.reason and "x the samples" in plan.solver_status
     assert any(k.startswith("refine") for k in plan.stage_times)
 
 
-def test_random_problem_14_plans_along_a_grown_detour():
-    # random_problems(20, seed=0)[14]: the straight path converges to 2.51 x Table 4.1 and
-    # the best 8 mm detour needs 0.91 x (allowed 0.9); bowed 1.5 x further it plans
-    # (24 Dec: [8.5, -8.5] mm, valid after refinement). Before detour_growth it was the
-    # benchmark's one failure, reported as probably infeasible.
+def test_random_problem_14_plans_along_a_detour():
+    # random_problems(20, seed=0)[14]: the straight path converges to 2.51 x Table 4.1, so
+    # only a detour can plan it. Which one is SNOPT's path: the best 8 mm detour needed
+    # 0.91 x against the allowed 0.9 on 24 Dec and the grown one ([8.5, -8.5] mm) planned;
+    # with another CPU's round-off (simulated as above) the 8 mm one at [0, -8] mm plans.
+    # Before detour_growth it was the benchmark's one failure, called probably infeasible.
     r_init, r_goal = random_problems(20, seed=0)[14]
     plan = plan_dynamic_regrasp(r_init, r_goal)
     assert plan.success, plan.reason
     assert plan.validation.valid, plan.validation.failures
     assert "detoured slide path" in plan.solver_status
-    assert np.hypot(*plan.slide_bulge) > PlannerConfig().detour_size
+    assert np.hypot(*plan.slide_bulge) >= PlannerConfig().detour_size - 1e-12
+
+
+def test_grown_detour_only_for_a_near_miss():
+    cfg = PlannerConfig(detour_size=8e-3, detour_growth=1.5)
+    limit = cfg.give_up_utilisation * cfg.limit_scale
+    assert grown_detour(cfg, 0.91, (0.0057, -0.0057)) == pytest.approx((0.00855, -0.00855))
+    assert grown_detour(cfg, limit, (0.008, 0.0)) == pytest.approx((0.012, 0.0))
+    assert grown_detour(cfg, limit + 1e-6, (0.008, 0.0)) is None   # hopeless miss
+    assert grown_detour(cfg, math.inf, None) is None                # no detour tried
+    assert grown_detour(PlannerConfig(detour_growth=1.0), 0.91, (0.008, 0.0)) is None  # off
 
 
 def test_a_detour_that_would_stop_the_relative_motion_is_refused():

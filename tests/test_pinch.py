@@ -496,3 +496,16 @@ def test_limit_surface_cli_rejects_bad_arguments(tmp_path, capsys):
     assert "f_g" in capsys.readouterr().err
     assert cli.main(["limit-surface", "--out", str(tmp_path), "--gammas", "1"]) == 2
     assert not any(tmp_path.iterdir()), "nothing written on bad input"
+
+
+def test_friction_wrench_of_a_zero_twist_is_refused():
+    """Coulomb friction of a zero relative twist is set-valued: the one-sample path says so
+    (it raised ZeroDivisionError before) instead of returning a direction it cannot know."""
+    pinch = PinchGrasp(PARAMS)
+    with pytest.raises(ValueError, match=r"v = \[0, 0, 0\] has no direction"):
+        pinch.friction_wrench(np.array([0.01, 0.02]), np.zeros(3))
+    # A tiny twist (its quadratic form underflows) has the direction of a large one.
+    tiny = pinch.friction_wrench(np.array([0.01, 0.02]), np.array([1e-300, 0.0, 3e-300]))
+    np.testing.assert_allclose(
+        tiny, pinch.friction_wrench(np.array([0.01, 0.02]), np.array([1.0, 0.0, 3.0])),
+        rtol=1e-12)

@@ -56,8 +56,11 @@ def _slide(plan, mu, lqr=None, perturbation=None, substeps=20):
     nominal = NominalMotion(plan.q_object, plan.q_hand)
     pinch = PinchGrasp(plan.params, mu=mu)
     t1, t2 = plan.sliding_interval
-    X = nominal.state(t1) + (0.0 if perturbation is None else perturbation)
-    t, peak = t1, 0.0
+    # From one 500 Hz tick into the slide: at T1 the planned relative twist is zero (to
+    # round-off, exactly zero with another CPU's), which gives no slip direction.
+    t = t1 + DT
+    X = nominal.state(t) + (0.0 if perturbation is None else perturbation)
+    peak = 0.0
     while t < t2 - 1e-12:
         u = np.zeros(3) if lqr is None else -lqr.gain(t) @ (X - nominal.state(t))
         peak = max(peak, float(np.abs(u[:2]).max()))

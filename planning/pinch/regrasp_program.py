@@ -1525,6 +1525,16 @@ def detour_bulges(problem: RegraspProblem) -> list:
              round(cfg.detour_size * math.sin(a), 12) + 0.0) for a in chosen]
 
 
+def grown_detour(cfg: PlannerConfig, utilisation: float, bulge):
+    """The nearest miss's bulge bowed ``detour_growth`` times further, or None: only when
+    there was a miss (``bulge``), growth is on (> 1) and that miss needed at most
+    ``give_up_utilisation`` x ``limit_scale`` of the rate limits."""
+    if (bulge is None or cfg.detour_growth <= 1.0
+            or not utilisation <= cfg.give_up_utilisation * cfg.limit_scale):
+        return None
+    return (bulge[0] * cfg.detour_growth, bulge[1] * cfg.detour_growth)
+
+
 def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
     """Solve the problem again along the detoured sliding paths of :func:`detour_bulges`
     (one RegraspProblem each, same 15 variables) until one is within the limits; when none
@@ -1566,11 +1576,9 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
         if found is not None or len(tried) == cfg.max_detours:
             break
         found = attempt(bulge)
-    util, best = nearest
-    if (found is None and best is not None and cfg.detour_growth > 1.0
-            and util <= cfg.give_up_utilisation * cfg.limit_scale):
-        # The nearest miss once more, bowed further (PlannerConfig.detour_growth).
-        found = attempt((best[0] * cfg.detour_growth, best[1] * cfg.detour_growth))
+    grown = grown_detour(cfg, *nearest)
+    if found is None and grown is not None:
+        found = attempt(grown)
     if found is not None:
         return {"found": found, "evaluations": evaluations,
                 "seconds": time.perf_counter() - start, "report": ""}
