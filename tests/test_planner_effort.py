@@ -313,3 +313,32 @@ def test_robust_step_limit_reaches_snopt(thesis_plan, thesis_problem):
 def test_bad_robust_step_limit_is_refused(limit):
     with pytest.raises(ValueError, match="robust_step_limit"):
         PlannerConfig(robust_step_limit=limit)
+
+
+def test_push_first_score_ratio_orders_the_starts_by_the_guess_scores():
+    """A 5.5 deg, 1.9 mm regrasp (feasible-by-construction problem 9, rounded) is above
+    push_first_below, so by size the spin family starts; its best push guess scores
+    hundreds of times lower, so with the score ratio the push family starts. Checked
+    against the scores of all candidates computed here."""
+    from dataclasses import replace
+
+    r_init, r_goal = [-0.000912, -0.004812, 4.648361], [-0.001137, -0.006686, 4.552078]
+    by_size = RegraspProblem(r_init, r_goal, params=PinchGraspParams(), arm=Arm3R(),
+                             config=PlannerConfig(push_first_score_ratio=0.0))
+    candidates = by_size.candidate_guesses()
+    scores = np.array([by_size.violation(z) for z in candidates])
+    n_push = 4 * len(by_size.config.guess_push_slide_times)
+    best_push, best_spin = np.argmin(scores[:n_push]), n_push + np.argmin(scores[n_push:])
+    assert scores[best_push] * 100 < scores[best_spin]
+    np.testing.assert_array_equal(by_size.initial_guess(), candidates[best_spin])
+    by_score = RegraspProblem(r_init, r_goal, params=PinchGraspParams(), arm=Arm3R(),
+                              config=replace(by_size.config, push_first_score_ratio=4.0))
+    first, second = by_score.initial_guess(count=2)
+    np.testing.assert_array_equal(first, candidates[best_push])
+    np.testing.assert_array_equal(second, candidates[best_spin])
+
+
+@pytest.mark.parametrize("ratio", [-1.0, float("nan"), float("inf")])
+def test_bad_push_first_score_ratio_is_refused(ratio):
+    with pytest.raises(ValueError, match="push_first_score_ratio"):
+        PlannerConfig(push_first_score_ratio=ratio)

@@ -151,6 +151,9 @@ class PlannerConfig:
     guess_push_slide_times: tuple = (0.04, 0.08)
     # Regrasps smaller than this [m, rad] start from the push candidates first.
     push_first_below: tuple = (3e-3, math.radians(3.0))
+    # ... and so do larger ones whose best push guess scores (violation + utilisation)
+    # at least this many times lower than the best spin guess (0 = size alone decides).
+    push_first_score_ratio: float = 0.0
     # Peak offset of the sliding path from the straight r_init -> r_goal line at
     # mid-slide, body axes [m] (r^B = r_init + sigma delta + 4 sigma (1 - sigma) b).
     slide_bulge: tuple = (0.0, 0.0)
@@ -286,6 +289,7 @@ class PlannerConfig:
         check_in_range("detour_below_utilisation", self.detour_below_utilisation, 0.0)
         if not isinstance(self.max_detours, int) or not 0 <= self.max_detours <= 8:
             raise ValueError(f"max_detours = {self.max_detours!r} breaks 'an integer in [0, 8]'")
+        check_in_range("push_first_score_ratio", self.push_first_score_ratio, 0.0, 1e6)
         for name in ("guess_spin_rates", "guess_slide_times"):
             values = as_float_array(name, getattr(self, name))
             if values.ndim != 1 or values.size == 0:
@@ -855,7 +859,9 @@ class RegraspProblem:
         rate-limit utilisation. A short slide needs no spin: the push candidates
         (:meth:`push_guess`) hold the friction acceleration in one direction for
         guess_push_slide_times. The starts alternate between the best of each family,
-        push first for regrasps smaller than ``push_first_below``, spin first otherwise.
+        push first for regrasps smaller than ``push_first_below`` or whose best push
+        guess scores ``push_first_score_ratio`` times lower than the best spin guess,
+        spin first otherwise.
         """
         cfg = self.config
         n_push = len(cfg.guess_push_slide_times) * 4
@@ -871,9 +877,12 @@ class RegraspProblem:
                 families[0 if k < n_push else 1].append((score, k, z))
         for family in families:
             family.sort(key=lambda item: item[:2])
-        small = (math.hypot(self.delta[0], self.delta[1]) < cfg.push_first_below[0]
-                 and abs(self.delta[2]) < cfg.push_first_below[1])
-        first, second = families if small else families[::-1]
+        push_first = (math.hypot(self.delta[0], self.delta[1]) < cfg.push_first_below[0]
+                      and abs(self.delta[2]) < cfg.push_first_below[1])
+        if cfg.push_first_score_ratio > 0 and families[0]:
+            push_first |= (not families[1] or families[0][0][0] * cfg.push_first_score_ratio
+                           <= families[1][0][0])
+        first, second = families if push_first else families[::-1]
         order = []
         for i in range(max(len(first), len(second))):
             order += [item for item in (first[i:i + 1] + second[i:i + 1])]
