@@ -181,17 +181,31 @@ def test_elastic_weight_reaches_snopt_and_ends_the_stall_sooner():
     """After 15 major iterations the default weight is still at ~682 x the limits (s), the
     weight of 100 lower (measured ~197 x with the packages of 22 Dec, 466 x with numpy
     2.4.6 / scipy 1.17.1 on 24 Dec: SNOPT's path here is that sensitive to round-off, so
-    only the direction is asserted): the option is passed, and it is why it is set."""
+    only the direction is asserted): the option is passed, and it is why it is set. The
+    stall is from the spin guess that the size rule starts with (push_first_score_ratio 0;
+    the default's push guess does not stall: the next test)."""
     from planning.pinch.regrasp_program import _solve_once
 
     utilisation = {}
     for weight in (0.0, 100.0):
         problem = RegraspProblem(STALLING_INIT, STALLING_GOAL, params=PinchGraspParams(),
-                                 arm=Arm3R(), config=PlannerConfig(snopt_elastic_weight=weight))
+                                 arm=Arm3R(), config=PlannerConfig(
+                                     snopt_elastic_weight=weight, push_first_score_ratio=0.0))
         x, _, _, _ = _solve_once(problem, problem.initial_guess(), iterations=15)
         utilisation[weight] = float(x[15])
     assert utilisation[0.0] > 100.0
     assert utilisation[100.0] < 0.9 * utilisation[0.0]
+
+
+def test_guess_order_by_score_avoids_the_stall():
+    """The same 15 major iterations from the default's first guess (the push family,
+    which scores far lower here) end near the limits instead of hundreds of times over."""
+    from planning.pinch.regrasp_program import _solve_once
+
+    problem = RegraspProblem(STALLING_INIT, STALLING_GOAL, params=PinchGraspParams(),
+                             arm=Arm3R(), config=PlannerConfig())
+    x, _, _, _ = _solve_once(problem, problem.initial_guess(), iterations=15)
+    assert float(x[15]) < 10.0
 
 
 @pytest.mark.parametrize("weight", [-1.0, float("nan"), float("inf")])

@@ -152,8 +152,16 @@ class PlannerConfig:
     # Regrasps smaller than this [m, rad] start from the push candidates first.
     push_first_below: tuple = (3e-3, math.radians(3.0))
     # ... and so do larger ones whose best push guess scores (violation + utilisation)
-    # at least this many times lower than the best spin guess (0 = size alone decides).
-    push_first_score_ratio: float = 0.0
+    # at least this many times lower than the best spin guess (0 = size alone decides;
+    # the detoured paths are always ordered by size). On 45 of the 50 feasible problems
+    # the best push guess scored 5-2000x lower, yet a spin guess started. Same-run A/B
+    # against 0, alternating (evaluations are machine-independent): the 50 feasible
+    # problems 50/50 either way, evaluations median 250 -> 173 (fewer on 26, more on 7);
+    # 30 untouched ones (seed 2) 30/30, median 237 -> 146, p95 1101 -> 758; 30 more
+    # (seed 1) 28/30 either way; random20 20/20, median 300 -> 204; the thesis plan and
+    # the small corrections unchanged (ratio 2.9; below push_first_below). Ratio 4 lost
+    # feasible problem 25, and ordering the detours by score lost seed 1's problem 11.
+    push_first_score_ratio: float = 10.0
     # Peak offset of the sliding path from the straight r_init -> r_goal line at
     # mid-slide, body axes [m] (r^B = r_init + sigma delta + 4 sigma (1 - sigma) b).
     slide_bulge: tuple = (0.0, 0.0)
@@ -1566,7 +1574,8 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
         try:
             detour = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
                                     arm=problem.arm,
-                                    config=dataclasses.replace(cfg, slide_bulge=bulge))
+                                    config=dataclasses.replace(cfg, slide_bulge=bulge,
+                                                               push_first_score_ratio=0.0))
         except ValueError:
             off += 1  # the detour leaves the allowed grasps: not a candidate
             return None

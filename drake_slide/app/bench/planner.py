@@ -12,11 +12,10 @@
   here are the planner's, and failures by the give-up rule are its false rejections.
 * ``planner.feasible_jax``: the same 50 problems with the compiled rows
   (``PlannerConfig(evaluator="jax")``), alternating with the default dual evaluation.
-* ``planner.heldout``: 30 more feasible-by-construction problems (seed 1, never used to
-  tune the planner), the default planner alternating with
-  ``PlannerConfig(push_first_score_ratio=10)`` (the push guesses first when they score
-  10x better; not the default): the success rate off the tuning set, and that option's
-  same-run A/B.
+* ``planner.heldout``: 30 more feasible-by-construction problems (seed 1; the 50 of
+  seed 0 are the set the planner was tuned on), the default planner alternating with
+  ``PlannerConfig(push_first_score_ratio=0)`` (the guess order before 25 Dec: by size
+  only): the success rate off the tuning set, and that option's same-run A/B.
 * ``planner.random20``: the 20 seeded problems of ``random_problems(20, seed=0)``, each
   planned once with SNOPT and once with SLSQP: successes and failures timed apart
   (target: failures decided in <= 2 s at p95).
@@ -276,42 +275,42 @@ def bench_feasible_jax(quick: bool) -> bench.BenchResult:
 
 @bench.register("planner.heldout",
                 "30 held-out feasible-by-construction regrasps (seed 1): default vs "
-                "push_first_score_ratio=10, alternating")
+                "push_first_score_ratio=0, alternating")
 def bench_heldout(quick: bool) -> bench.BenchResult:
     from planning.pinch.feasible_problems import cached_feasible_problems
 
     problems = cached_feasible_problems(30, seed=1)
     problems = problems[:5] if quick else problems
-    configs = {"default": PlannerConfig(), "score": PlannerConfig(push_first_score_ratio=10.0)}
+    configs = {"default": PlannerConfig(), "size": PlannerConfig(push_first_score_ratio=0.0)}
     runs = {name: [] for name in configs}
     for k, p in enumerate(problems):
-        for name in (("default", "score") if k % 2 == 0 else ("score", "default")):
+        for name in (("default", "size") if k % 2 == 0 else ("size", "default")):
             start, cpu = time.perf_counter(), time.process_time()
             plan = plan_dynamic_regrasp(p.r_init, p.r_goal, config=configs[name])
             runs[name].append((plan, time.perf_counter() - start, time.process_time() - cpu))
     times = {name: [p.solve_time for p, _, _ in r] for name, r in runs.items()}
     extra = {
         "problems": len(problems),
-        "success rate (default, push_first_score_ratio=10; target >= 0.95)": [
+        "success rate (default, push_first_score_ratio=0; target >= 0.95)": [
             round(sum(p.success for p, _, _ in runs[n]) / len(problems), 3) for n in runs],
-        "p95 solve_time [s] (default, ratio 10)": [_p95(times[n]) for n in runs],
+        "p95 solve_time [s] (default, ratio 0)": [_p95(times[n]) for n in runs],
         **_split(runs["default"]),
         **_effort(runs["default"]),
-        "ratio 10: evaluations per plan, median [p95]": [
-            _median([p.evaluations for p, _, _ in runs["score"]]),
-            _p95([p.evaluations for p, _, _ in runs["score"]])],
+        "ratio 0: evaluations per plan, median [p95]": [
+            _median([p.evaluations for p, _, _ in runs["size"]]),
+            _p95([p.evaluations for p, _, _ in runs["size"]])],
         "failed problems, default (index: reason)": {
             i: p.reason[:160] for i, (p, _, _) in enumerate(runs["default"]) if not p.success},
-        "failed problems, ratio 10 (index)": [
-            i for i, (p, _, _) in enumerate(runs["score"]) if not p.success],
+        "failed problems, ratio 0 (index)": [
+            i for i, (p, _, _) in enumerate(runs["size"]) if not p.success],
     }
     return _result(
         name="planner.heldout",
         description=f"plan {len(problems)} held-out feasible-by-construction regrasps "
                     "(seed 1; solve_time)",
-        ours=times["default"], theirs=times["score"], repeats=1, extra=extra,
+        ours=times["default"], theirs=times["size"], repeats=1, extra=extra,
         limit=FEASIBLE_MEDIAN_TARGET,
-        baseline_name="the same problems with push_first_score_ratio=10, alternating",
+        baseline_name="the same problems with push_first_score_ratio=0, alternating",
     )
 
 
