@@ -12,10 +12,11 @@
   here are the planner's, and failures by the give-up rule are its false rejections.
 * ``planner.feasible_jax``: the same 50 problems with the compiled rows
   (``PlannerConfig(evaluator="jax")``), alternating with the default dual evaluation.
-* ``planner.heldout``: 30 more feasible-by-construction problems (seed 1; the 50 of
-  seed 0 are the set the planner was tuned on), the default planner alternating with
-  ``PlannerConfig(push_first_score_ratio=0)`` (the guess order before 25 Dec: by size
-  only): the success rate off the tuning set, and that option's same-run A/B.
+* ``planner.heldout``: 60 more feasible-by-construction problems (30 each of seeds 1
+  and 2; the 50 of seed 0 are the set the planner was tuned on), the default planner
+  alternating with ``PlannerConfig(push_first_score_ratio=0)`` (the guess order before
+  25 Dec: by size only): the success rate off the tuning set, and that option's
+  same-run A/B.
 * ``planner.random20``: the 20 seeded problems of ``random_problems(20, seed=0)``, each
   planned once with SNOPT and once with SLSQP: successes and failures timed apart
   (target: failures decided in <= 2 s at p95).
@@ -274,12 +275,12 @@ def bench_feasible_jax(quick: bool) -> bench.BenchResult:
 
 
 @bench.register("planner.heldout",
-                "30 held-out feasible-by-construction regrasps (seed 1): default vs "
+                "60 held-out feasible-by-construction regrasps (seeds 1, 2): default vs "
                 "push_first_score_ratio=0, alternating")
 def bench_heldout(quick: bool) -> bench.BenchResult:
     from planning.pinch.feasible_problems import cached_feasible_problems
 
-    problems = cached_feasible_problems(30, seed=1)
+    problems = [p for seed in (1, 2) for p in cached_feasible_problems(30, seed=seed)]
     problems = problems[:5] if quick else problems
     configs = {"default": PlannerConfig(), "size": PlannerConfig(push_first_score_ratio=0.0)}
     runs = {name: [] for name in configs}
@@ -307,7 +308,7 @@ def bench_heldout(quick: bool) -> bench.BenchResult:
     return _result(
         name="planner.heldout",
         description=f"plan {len(problems)} held-out feasible-by-construction regrasps "
-                    "(seed 1; solve_time)",
+                    "(seeds 1, 2: indices 0-29, 30-59; solve_time)",
         ours=times["default"], theirs=times["size"], repeats=1, extra=extra,
         limit=FEASIBLE_MEDIAN_TARGET,
         baseline_name="the same problems with push_first_score_ratio=0, alternating",
