@@ -51,12 +51,13 @@ FEASIBLE_MEDIAN_TARGET = 1.0
 DECISION_P95_TARGET = 2.0
 
 
-def timed_plan(r_init, r_goal, *, solver: str,
-               evaluator: str = "dual") -> tuple[object, float, float]:
-    """Plan (with validation); return (plan, wall seconds, CPU seconds of the call)."""
+def timed_plan(r_init, r_goal, *, solver: str, evaluator: str = "dual",
+               **config_fields) -> tuple[object, float, float]:
+    """Plan (with validation; further PlannerConfig fields as keywords); return (plan,
+    wall seconds, CPU seconds of the call)."""
     start, cpu = time.perf_counter(), time.process_time()
-    plan = plan_dynamic_regrasp(r_init, r_goal,
-                                config=PlannerConfig(solver=solver, evaluator=evaluator))
+    config = PlannerConfig(solver=solver, evaluator=evaluator, **config_fields)
+    plan = plan_dynamic_regrasp(r_init, r_goal, config=config)
     return plan, time.perf_counter() - start, time.process_time() - cpu
 
 
@@ -282,13 +283,11 @@ def bench_heldout(quick: bool) -> bench.BenchResult:
 
     problems = [p for seed in (1, 2) for p in cached_feasible_problems(30, seed=seed)]
     problems = problems[:5] if quick else problems
-    configs = {"default": PlannerConfig(), "size": PlannerConfig(push_first_score_ratio=0.0)}
-    runs = {name: [] for name in configs}
+    fields = {"default": {}, "size": {"push_first_score_ratio": 0.0}}
+    runs = {name: [] for name in fields}
     for k, p in enumerate(problems):
         for name in (("default", "size") if k % 2 == 0 else ("size", "default")):
-            start, cpu = time.perf_counter(), time.process_time()
-            plan = plan_dynamic_regrasp(p.r_init, p.r_goal, config=configs[name])
-            runs[name].append((plan, time.perf_counter() - start, time.process_time() - cpu))
+            runs[name].append(timed_plan(p.r_init, p.r_goal, solver="snopt", **fields[name]))
     times = {name: [p.solve_time for p, _, _ in r] for name, r in runs.items()}
     extra = {
         "problems": len(problems),
