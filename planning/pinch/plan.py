@@ -91,6 +91,9 @@ class DynamicRegraspPlan:
     # Peak offset of the planned sliding path from the straight line, body axes [m]
     # (PlannerConfig.slide_bulge; zeros for the thesis' straight path).
     slide_bulge: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
+    # Time warp of the sliding path's progress (PlannerConfig.slide_warp; 0: the thesis'
+    # cubic).
+    slide_warp: float = 0.0
     validation: PlanValidation | None = None
     # Planner effort: constraint evaluations (all solves), starts tried, and wall seconds
     # per stage (guess_scoring, solve_start<k>, robust_solve, validation, refine).
@@ -140,6 +143,7 @@ class DynamicRegraspPlan:
         if self.decision_variables is not None:
             arrays["decision_variables"] = np.asarray(self.decision_variables, float)
         arrays["slide_bulge"] = np.asarray(self.slide_bulge, float)
+        arrays["slide_warp"] = np.array(float(self.slide_warp))
         with atomic_path(path, suffix=".npz") as tmp:  # np.savez appends .npz otherwise
             np.savez(tmp, **arrays)
         return path
@@ -269,6 +273,8 @@ def _load_plan(path: Path, data) -> DynamicRegraspPlan:
         ),
         slide_bulge=(_array(path, data, "slide_bulge", (2,)) if "slide_bulge" in data.files
                      else np.zeros(2)),
+        slide_warp=(float(_array(path, data, "slide_warp", ())) if "slide_warp" in data.files
+                    else 0.0),
         **trajectories,
     )
 
