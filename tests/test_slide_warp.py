@@ -1,7 +1,8 @@
 """Re-timed sliding paths (issue 11): the straight path's progress sigma = 3 w^2 - 2 w^3
-may run on a warped time w = tau + a tau (1 - tau) (PlannerConfig.slide_warp); the
-planner tries the warps of ``slide_warps`` when neither the straight path nor a detour is
-within the rate limits.
+may run on a warped time w = tau + a tau (1 - tau) (PlannerConfig.slide_warp), and the
+translation may lead or lag the rotation (a detour along the regrasp, slide_leads); the
+planner tries those when neither the straight path nor a compass detour is within the
+rate limits.
 
 Checked against the analytic pinch simulator (the physics, not the planner's
 quadrature): the planned hand motion, simulated forward, slides with the warped timing.
@@ -30,6 +31,11 @@ WARP = 0.5
 # plans within them (measured 25 Dec).
 HELD_OUT_INIT = np.array([-0.005519522667933464, -0.026154106412968215, 3.643984561652693])
 HELD_OUT_GOAL = np.array([0.006554917439876748, -0.027491347639018143, 3.179774037878782])
+# Problem 5 of the same set: 45 mm and 53 deg, 1.02 x the limits straight, 1.12-3.9 x along
+# the compass detours, 1.14-8.6 x re-timed; the translation leading by 0.2 plans it.
+LEAD = 0.2
+LEAD_INIT = np.array([-0.017929162007245286, 0.005561151684452356, 2.3072708968121773])
+LEAD_GOAL = np.array([0.02546617380271317, -0.006690165594027422, 3.2366665459009885])
 
 
 def _sigma(tau, warp):
@@ -92,7 +98,7 @@ def test_slide_warp_survives_save_and_load(warped_plan, tmp_path):
 
 def test_a_held_out_problem_the_straight_path_misses_is_planned_re_timed():
     plan = plan_dynamic_regrasp(HELD_OUT_INIT, HELD_OUT_GOAL, config=PlannerConfig(
-        max_detours=0, slide_warps=(WARP,)))
+        max_detours=0, slide_leads=(), slide_warps=(WARP,)))
     assert plan.success, plan.reason
     assert plan.validation.valid, plan.validation.failures
     assert plan.slide_warp == WARP
@@ -101,10 +107,33 @@ def test_a_held_out_problem_the_straight_path_misses_is_planned_re_timed():
     assert "solve_start1" in plan.stage_times and "warp1_solve_start1" in plan.stage_times
 
 
+def test_translation_leading_the_rotation_plans_a_held_out_problem_and_slides_so():
+    plan = plan_dynamic_regrasp(LEAD_INIT, LEAD_GOAL, config=PlannerConfig(
+        max_detours=0, slide_warps=(), slide_leads=(LEAD,)))
+    assert plan.success, plan.reason
+    assert plan.validation.valid, plan.validation.failures
+    delta = LEAD_GOAL - LEAD_INIT
+    np.testing.assert_allclose(plan.slide_bulge, LEAD * delta[:2], rtol=1e-12)
+    assert "lead 0.2" in plan.solver_status and "detour1_solve_start1" in plan.stage_times
+    # The physics: simulated forward, at mid-slide the translation is ahead of the
+    # rotation by 4 lambda sigma (1 - sigma) = lambda (sigma = 1/2) of the regrasp.
+    t1, t12 = plan.sliding_interval
+    hand = HandMotion.from_trajectory(plan.q_hand, breaks=(t1, t12))
+    sim = simulate_pinch(hand, plan.r_init, plan.params, settle_time=0.5)
+    assert sim.success, sim.reason
+    k = int(np.searchsorted(sim.t, 0.5 * (t1 + t12)))
+    moved = sim.r_f_B[k] - LEAD_INIT
+    translation = float(moved[:2] @ delta[:2] / (delta[:2] @ delta[:2]))
+    rotation = float(moved[2] / delta[2])
+    assert rotation == pytest.approx(0.5, abs=0.01)
+    assert translation == pytest.approx(0.5 + LEAD, abs=0.01)
+
+
 @pytest.mark.parametrize("fields, message", [
     (dict(slide_warp=0.95), "slide_warp = 0.95"),
     (dict(slide_warp=math.nan), "slide_warp"),
     (dict(slide_warps=(0.5, -1.2)), r"slide_warps\[1\] = -1.2"),
+    (dict(slide_leads=(0.3,)), r"slide_leads\[0\] = 0.3"),
 ])
 def test_bad_warps_are_refused(fields, message):
     with pytest.raises(ValueError, match=message):

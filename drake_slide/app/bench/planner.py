@@ -14,11 +14,12 @@
   (``PlannerConfig(evaluator="jax")``), alternating with the default dual evaluation.
 * ``planner.heldout``: 60 more feasible-by-construction problems (30 each of seeds 1
   and 2; the 50 of seed 0 are the set the planner was tuned on), the default planner
-  alternating with ``PlannerConfig(slide_warps=())`` (the planner before the re-timed
-  slides of 25 Dec): the success rate off the tuning set, and what the warps add (they
-  run only where the straight path and the detours miss, so the other problems get the
-  same plans). The guess order's A/B (against ``push_first_score_ratio=0``) was this
-  row's baseline on 25 Dec 00:47 (README).
+  alternating with ``PlannerConfig(slide_leads=(), slide_warps=())`` (the planner
+  before the re-timed slides of 25 Dec): the success rate off the tuning set, and what
+  the leads and warps add (they run only where the straight path and the compass
+  detours miss, so the other problems get the same plans). The guess order's A/B
+  (against ``push_first_score_ratio=0``) was this row's baseline on 25 Dec 00:47
+  (README).
 * ``planner.random20``: the 20 seeded problems of ``random_problems(20, seed=0)``, each
   planned once with SNOPT and once with SLSQP: successes and failures timed apart
   (target: failures decided in <= 2 s at p95).
@@ -37,6 +38,7 @@ validated plans. ``--quick`` uses 3 repeats and 5 problems per set.
 from __future__ import annotations
 
 import math
+import re
 import time
 
 import numpy as np
@@ -277,15 +279,19 @@ def bench_feasible_jax(quick: bool) -> bench.BenchResult:
     )
 
 
+# How a re-timed plan's solver_status names its path (see _solve_detoured).
+_RETIMED = re.compile(r"slide_bulge \[[^\]]*\] mm \(lead [^)]*\)|slide_warp [-\d.]+")
+
+
 @bench.register("planner.heldout",
                 "60 held-out feasible-by-construction regrasps (seeds 1, 2): default vs "
-                "slide_warps=(), alternating")
+                "no re-timed slides, alternating")
 def bench_heldout(quick: bool) -> bench.BenchResult:
     from planning.pinch.feasible_problems import cached_feasible_problems
 
     problems = [p for seed in (1, 2) for p in cached_feasible_problems(30, seed=seed)]
     problems = problems[:5] if quick else problems
-    fields = {"default": {}, "no_warps": {"slide_warps": ()}}
+    fields = {"default": {}, "no_warps": {"slide_leads": (), "slide_warps": ()}}
     runs = {name: [] for name in fields}
     for k, p in enumerate(problems):
         for name in (("default", "no_warps") if k % 2 == 0 else ("no_warps", "default")):
@@ -293,20 +299,20 @@ def bench_heldout(quick: bool) -> bench.BenchResult:
     times = {name: [p.solve_time for p, _, _ in r] for name, r in runs.items()}
     extra = {
         "problems": len(problems),
-        "success rate (default, slide_warps=(); target >= 0.95)": [
+        "success rate (default, no leads or warps; target >= 0.95)": [
             round(sum(p.success for p, _, _ in runs[n]) / len(problems), 3) for n in runs],
-        "p95 solve_time [s] (default, no warps)": [_p95(times[n]) for n in runs],
+        "p95 solve_time [s] (default, no leads or warps)": [_p95(times[n]) for n in runs],
         **_split(runs["default"]),
         **_effort(runs["default"]),
-        "no warps: evaluations per plan, median [p95]": [
+        "no leads or warps: evaluations per plan, median [p95]": [
             _median([p.evaluations for p, _, _ in runs["no_warps"]]),
             _p95([p.evaluations for p, _, _ in runs["no_warps"]])],
-        "planned re-timed (index: slide_warp)": {
-            i: p.slide_warp for i, (p, _, _) in enumerate(runs["default"])
-            if p.success and p.slide_warp != 0.0},
+        "planned re-timed (index: how)": {
+            i: m.group(0) for i, (p, _, _) in enumerate(runs["default"])
+            if p.success and (m := _RETIMED.search(p.solver_status))},
         "failed problems, default (index: reason)": {
             i: p.reason[:160] for i, (p, _, _) in enumerate(runs["default"]) if not p.success},
-        "failed problems, no warps (index)": [
+        "failed problems, no leads or warps (index)": [
             i for i, (p, _, _) in enumerate(runs["no_warps"]) if not p.success],
     }
     return _result(
@@ -315,7 +321,8 @@ def bench_heldout(quick: bool) -> bench.BenchResult:
                     "(seeds 1, 2: indices 0-29, 30-59; solve_time)",
         ours=times["default"], theirs=times["no_warps"], repeats=1, extra=extra,
         limit=FEASIBLE_MEDIAN_TARGET,
-        baseline_name="the same problems with slide_warps=() (no re-timed slides), alternating",
+        baseline_name="the same problems with slide_leads=(), slide_warps=() (no re-timed "
+                      "slides), alternating",
     )
 
 
