@@ -108,13 +108,15 @@ def test_a_held_out_problem_the_straight_path_misses_is_planned_re_timed():
 
 
 def test_translation_leading_the_rotation_plans_a_held_out_problem_and_slides_so():
-    plan = plan_dynamic_regrasp(LEAD_INIT, LEAD_GOAL, config=PlannerConfig(
-        max_detours=0, slide_warps=(), slide_leads=(LEAD,)))
+    # Default settings: the first lead comes right after the straight path's miss.
+    assert PlannerConfig().slide_leads[0] == LEAD and PlannerConfig().leads_before_detours == 1
+    plan = plan_dynamic_regrasp(LEAD_INIT, LEAD_GOAL)
     assert plan.success, plan.reason
     assert plan.validation.valid, plan.validation.failures
     delta = LEAD_GOAL - LEAD_INIT
     np.testing.assert_allclose(plan.slide_bulge, LEAD * delta[:2], rtol=1e-12)
     assert "lead 0.2" in plan.solver_status and "detour1_solve_start1" in plan.stage_times
+    assert not any(k.startswith("detour2_") for k in plan.stage_times), plan.stage_times
     # The physics: simulated forward, at mid-slide the translation is ahead of the
     # rotation by 4 lambda sigma (1 - sigma) = lambda (sigma = 1/2) of the regrasp.
     t1, t12 = plan.sliding_interval
@@ -134,6 +136,7 @@ def test_translation_leading_the_rotation_plans_a_held_out_problem_and_slides_so
     (dict(slide_warp=math.nan), "slide_warp"),
     (dict(slide_warps=(0.5, -1.2)), r"slide_warps\[1\] = -1.2"),
     (dict(slide_leads=(0.3,)), r"slide_leads\[0\] = 0.3"),
+    (dict(leads_before_detours=-1), "leads_before_detours = -1 breaks"),
 ])
 def test_bad_warps_are_refused(fields, message):
     with pytest.raises(ValueError, match=message):

@@ -11,7 +11,7 @@ The motion has three phases:
    relative velocity at both ends, r^B = r_init + (r_goal - r_init) sigma(tau),
    sigma = 3 tau^2 - 2 tau^3 (the thesis' straight path), or, when that needs more than
    the limits, a detoured path r^B + 4 sigma (1 - sigma) b bowed by ``slide_bulge`` b at
-   mid-slide (:func:`detour_bulges`; also b = lambda (r_goal - r_init)_xy, the
+   mid-slide (:func:`detour_bulges`; first b = lambda (r_goal - r_init)_xy, the
    translation leading the rotation, ``slide_leads``), or, when no detour is within the
    limits either, the straight path with its progress re-timed, sigma(w(tau)) with
    w = tau + a tau (1 - tau) (``slide_warps``). The hand motion follows from integrating
@@ -180,8 +180,8 @@ class PlannerConfig:
     # detour; a = 0.5 plans it within 0.9 x in 163 evaluations; a = -0.5 needs 1.22 x).
     # The other (seed 1 problem 5, 45 mm and 53 deg) stays out of reach at any a in
     # +-0.25, +-0.5, +-0.8 (1.14-8.6 x); slide_leads (below) reach both, and run first.
-    # Tried after the detours, so every problem a straight or detoured path solves gets
-    # the same plan as without them.
+    # Tried after the compass detours (and the leads), so every problem those solve gets
+    # the same plan as without warps.
     slide_warps: tuple = (0.5, -0.5)
     # Before those warps, detours along the regrasp itself: bulge b = lambda x (r_goal -
     # r_init)_xy for each lambda here, so that the translation's progress sigma + 4 lambda
@@ -192,7 +192,16 @@ class PlannerConfig:
     # 0.9 x at lambda = 0.2 in 109 evaluations (0.1: 0.91 x; -0.1: 1.06 x), and so is
     # problem 10 (165 evaluations; -0.2: 1.11 x). Its generating motion's slide has the
     # translation ahead of the rotation (3 mm and 12 deg off the straight path at 70 %).
+    # The first leads_before_detours of them go before the compass detours.
     slide_leads: tuple = (0.2, -0.2)
+    # How many of those leads (the first ones) are tried before the compass detours; the
+    # rest come after them. Measured (25 Dec, one run each, evaluations): on the 17 of
+    # the 130 feasible and random20 problems whose straight path misses, 0 / 1 / 2 early
+    # leads: the 10 feasible-by-construction ones (seeds 0, 1, 2) 24954 / 12984 / 14003
+    # evaluations (116 / 61 / 76 s; 1 early lead fewer on 8 of 10, 0.40-0.25 x on 5), the
+    # 7 of random20 12256 / 15220 / 17472 (60 / 70 / 85 s; more on all 7, +1 to +137 %).
+    # The arm-made regrasps are what the planner is for, so 1.
+    leads_before_detours: int = 1
     # When the straight path needs more than the limits, up to max_detours detoured paths
     # of peak offset detour_size [m] are tried (see detour_bulges); 0 disables.
     detour_size: float = 8e-3
@@ -328,6 +337,9 @@ class PlannerConfig:
         check_in_range("detour_growth", self.detour_growth, 0.0,
                        MAX_SLIDE_BULGE / max(self.detour_size, 1e-9))
         check_in_range("detour_below_utilisation", self.detour_below_utilisation, 0.0)
+        if not isinstance(self.leads_before_detours, int) or self.leads_before_detours < 0:
+            raise ValueError(f"leads_before_detours = {self.leads_before_detours!r} breaks "
+                             "'an integer >= 0'")
         if not isinstance(self.max_detours, int) or not 0 <= self.max_detours <= 8:
             raise ValueError(f"max_detours = {self.max_detours!r} breaks 'an integer in [0, 8]'")
         check_in_range("push_first_score_ratio", self.push_first_score_ratio, 0.0, 1e6)
@@ -1600,13 +1612,13 @@ def grown_detour(cfg: PlannerConfig, utilisation: float, bulge):
 
 
 def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
-    """Solve the problem again along the detoured sliding paths of :func:`detour_bulges`
-    (one RegraspProblem each, same 15 variables) until one is within the limits; when none
-    is, the nearest miss once more bowed ``detour_growth`` times further (if it needed at
-    most ``give_up_utilisation`` x ``limit_scale``); when none of those is, the detours
+    """Solve the problem again along other sliding paths (one RegraspProblem each, same 15
+    variables) until one is within the limits: the first ``leads_before_detours`` detours
     along the regrasp itself of ``slide_leads`` (the translation ahead of or behind the
-    rotation), then the straight path re-timed by each of ``slide_warps``
-    (:func:`_progress_derivatives`).
+    rotation), the compass detours of :func:`detour_bulges`, the nearest compass miss once
+    more bowed ``detour_growth`` times further (if it needed at most
+    ``give_up_utilisation`` x ``limit_scale``), the other leads, then the straight path
+    re-timed by each of ``slide_warps`` (:func:`_progress_derivatives`).
 
     Returns {"found": (problem, x, status) or None, "evaluations", "seconds", "report"};
     the stage times go into stats["stage_times"] as ``detour<k>_<stage>`` and
@@ -1615,12 +1627,12 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
     start = time.perf_counter()
     cfg = problem.config
     evaluations = 0
-    tried, off = [], 0
-    nearest = (math.inf, None)  # (utilisation, bulge) of the best detour tried
+    tried, off, compass_missed = [], 0, 0
+    nearest = (math.inf, None)  # (utilisation, bulge) of the best compass detour tried
 
     def attempt(bulge, lead=None):
         """Solve along one bulge: the found tuple, or None (and the miss recorded)."""
-        nonlocal evaluations, off, nearest
+        nonlocal evaluations, off, nearest, compass_missed
         label = f"[{bulge[0] * 1e3:.1f}, {bulge[1] * 1e3:.1f}] mm"
         if lead is not None:
             label += f" (lead {lead:g})"
@@ -1638,26 +1650,38 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
             return detour, x, status + f"; detoured slide path, slide_bulge {label}"
         util = float(x[15]) if np.all(np.isfinite(x)) else math.inf
         tried.append(f"{label}: {util:.2f} x")
-        if util < nearest[0]:
-            nearest = (util, bulge)
+        if lead is None:
+            compass_missed += 1
+            if util < nearest[0]:
+                nearest = (util, bulge)
         return None
 
-    found = None
+    all_leads = np.asarray(cfg.slide_leads, float).reshape(-1)
+    early = min(cfg.leads_before_detours, all_leads.size)
+
+    def leads(chosen):
+        """The translation ahead of (or behind) the rotation (PlannerConfig.slide_leads)."""
+        for lead in chosen:
+            if np.hypot(*problem.delta[:2]) < 1e-3:
+                return None
+            if lead == 0.0:
+                continue  # the straight path, solved above
+            along = lead * problem.delta[:2]
+            out = attempt((float(along[0]) + 0.0, float(along[1]) + 0.0), lead=float(lead))
+            if out is not None:
+                return out
+        return None
+
+    found = leads(all_leads[:early])
     for bulge in detour_bulges(problem):
-        if found is not None or len(tried) == cfg.max_detours:
+        if found is not None or compass_missed == cfg.max_detours:
             break
         found = attempt(bulge)
     grown = grown_detour(cfg, *nearest)
     if found is None and grown is not None:
         found = attempt(grown)
-    for lead in np.asarray(cfg.slide_leads, float).reshape(-1):
-        if found is not None or np.hypot(*problem.delta[:2]) < 1e-3:
-            break
-        if lead == 0.0:
-            continue  # the straight path, solved above
-        along = lead * problem.delta[:2]
-        # The translation ahead of (or behind) the rotation (PlannerConfig.slide_leads).
-        found = attempt((float(along[0]) + 0.0, float(along[1]) + 0.0), lead=float(lead))
+    if found is None:
+        found = leads(all_leads[early:])
     warped = []
     for warp in np.asarray(cfg.slide_warps, float).reshape(-1):
         if found is not None:
