@@ -123,3 +123,29 @@ def test_trial_starts_are_seeded():
     np.testing.assert_array_equal(np.array(a), np.array(b))
     np.testing.assert_array_equal(a[0], THESIS_INIT)
     assert trial_seed(0, 1) != trial_seed(1, 0)
+
+
+def test_plan_reports_a_re_timed_slide(capsys):
+    # Held-out feasible problem 5 of seed 1 (tests/test_slide_warp.py): planned with the
+    # translation leading the rotation by 0.2 (PlannerConfig.slide_leads).
+    argv = ["plan", "--init", "-0.017929162", "0.005561152", "132.1969",
+            "--goal", "0.025466174", "-0.006690166", "185.4473"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "success: True" in text
+    assert "the translation ahead of the rotation by 0.20 of the regrasp" in text
+    assert "detoured," not in text
+
+
+def test_slide_lead_is_only_a_bulge_along_the_regrasp():
+    from types import SimpleNamespace
+
+    from planning.pinch.plan import slide_lead
+
+    r_init, r_goal = np.array([0.0, 0.0, 3.0]), np.array([0.01, -0.004, 3.2])
+    along = SimpleNamespace(r_init=r_init, r_goal=r_goal, slide_bulge=np.array([-0.002, 0.0008]))
+    assert slide_lead(along) == pytest.approx(-0.2, abs=1e-12)
+    across = SimpleNamespace(r_init=r_init, r_goal=r_goal, slide_bulge=np.array([0.004, 0.01]))
+    assert slide_lead(across) is None
+    straight = SimpleNamespace(r_init=r_init, r_goal=r_goal, slide_bulge=np.zeros(2))
+    assert slide_lead(straight) is None

@@ -29,6 +29,7 @@ __all__ = [
     "hermite",
     "joint_limit_margins",
     "load_plan",
+    "slide_lead",
 ]
 
 # WAM joints of the planar 3R arm, in the order of joint_q's rows.
@@ -277,6 +278,16 @@ def _load_plan(path: Path, data) -> DynamicRegraspPlan:
                     else 0.0),
         **trajectories,
     )
+
+
+def slide_lead(plan) -> float | None:
+    """lambda when the plan's bulge is lambda (r_goal - r_init)_xy (a lead), else None."""
+    bulge = np.asarray(plan.slide_bulge, float)
+    d = (np.asarray(plan.r_goal, float) - np.asarray(plan.r_init, float))[:2]
+    if not np.any(bulge) or float(d @ d) == 0.0:
+        return None
+    lam = float(bulge @ d / (d @ d))
+    return lam if np.allclose(bulge, lam * d, rtol=0, atol=1e-9) else None
 
 
 def joint_limit_margins(joint_q: PiecewisePolynomial, limits: ArmLimits, times) -> dict:

@@ -96,6 +96,8 @@ def _planning_params(mu):
 
 def plan_summary(plan, *, config, wall_time: float) -> dict:
     """JSON-ready summary of a plan (success or failure), units in the key names."""
+    from planning.pinch.plan import slide_lead
+
     res = dict(plan.constraint_residuals)
     utilisation = res.pop("utilisation", None)
     slip_margin = res.pop("slip_margin", None)
@@ -119,6 +121,11 @@ def plan_summary(plan, *, config, wall_time: float) -> dict:
         "slip_margin": None if slip_margin is None else float(slip_margin),
         # Peak offset of the sliding path from the straight line (0, 0 unless detoured).
         "slide_bulge_mm": [float(v) * 1e3 for v in plan.slide_bulge],
+        # A bulge along the regrasp's translation: the translation leads (> 0) or lags the
+        # rotation by this fraction at mid-slide (PlannerConfig.slide_leads); else None.
+        "slide_lead": slide_lead(plan),
+        # Time warp of the slide's progress (PlannerConfig.slide_warps; 0 = the cubic).
+        "slide_warp": float(plan.slide_warp),
         "residuals": {k: float(v) for k, v in res.items()},
         "failed_constraints": failed,
         "validated": plan.validation is not None,
@@ -197,9 +204,18 @@ def _report(summary: dict) -> None:
         print(f"slip margin: the slide starts with friction up to "
               f"{100 * summary['slip_margin']:.0f} % above the planned mu")
     bulge = summary["slide_bulge_mm"]
-    if any(bulge):
+    if summary.get("slide_lead") is not None:
+        lead = summary["slide_lead"]
+        print(f"sliding path: re-timed, the translation {'ahead of' if lead > 0 else 'behind'} "
+              f"the rotation by {abs(lead):.2f} of the regrasp at mid-slide (the straight path "
+              "needs more than the rate limits)")
+    elif any(bulge):
         print(f"sliding path: detoured, [{bulge[0]:.1f} mm, {bulge[1]:.1f} mm] off the straight "
               "line at mid-slide (the straight path needs more than the rate limits)")
+    if summary.get("slide_warp"):
+        print(f"sliding path: re-timed, progress on the warped time tau + "
+              f"{summary['slide_warp']:g} tau (1 - tau) (the straight path needs more than the "
+              "rate limits)")
     if summary["success"]:
         t1, t2, t3 = summary["phase_times_s"]
         h1, h2, h3 = summary["thesis_phase_times_s"]

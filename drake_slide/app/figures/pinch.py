@@ -147,12 +147,18 @@ def motion_figure(plan, *, snapshot_dt: float = SNAPSHOT_DT):
             label=f"gamma_max = {1e3 * g:.1f} mm")
     r_b = _sample(plan.r_f_B, t)
     ax.plot(1e3 * r_b[:, 0], 1e3 * r_b[:, 1], color="black", lw=2.0, label="finger path r_f^B")
+    from planning.pinch.plan import slide_lead
+
     bulge = np.asarray(getattr(plan, "slide_bulge", np.zeros(2)), float)
-    if np.any(bulge):
+    lead = slide_lead(plan)
+    if np.any(bulge) and lead is None:
         ends = np.array([plan.r_init[:2], plan.r_goal[:2]]) * 1e3
         ax.plot(ends[:, 0], ends[:, 1], ls=":", color="tab:blue", lw=1.5,
                 label=f"straight path (detoured by [{1e3 * bulge[0]:.1f}, "
                       f"{1e3 * bulge[1]:.1f}] mm)")
+    elif lead is not None:
+        ax.plot([], [], ls="", label=f"translation leading the rotation by {lead:.2f} "
+                                     "(slide re-timed)")
     for r, marker, name in ((plan.r_init, "^", "initial"), (plan.r_goal, "o", "goal")):
         seg = _finger_line(np.asarray(r, float), 0.015)
         ax.plot(1e3 * seg[:, 0], 1e3 * seg[:, 1], color="saddlebrown", lw=1.5)
