@@ -168,3 +168,26 @@ def test_a_detour_that_would_stop_the_relative_motion_is_refused():
     # Across the translation it never slows below the straight path's speed.
     RegraspProblem([-0.01, 0.0, math.pi], [-0.006, 0.0, math.pi], params=PinchGraspParams(),
                    arm=Arm3R(), config=PlannerConfig(slide_bulge=(0.0, 0.008)))
+
+
+# Problem 10 of the seed-4 feasible-by-construction set (generator version 2), copied:
+# reached by a simulated arm motion within 0.76 x Table 4.1. The straight path needs more
+# than the limits; along the [0, -8] mm detour the first start converges above 1.3 x and
+# the second plans, so a give-up rule inside the detours rejected it (25 Dec).
+GIVE_UP_INIT = np.array([-0.0033159718762532375, 0.026368851407458718, 4.171308778046714])
+GIVE_UP_GOAL = np.array([-0.0068898710834453605, 0.023474086584132664, 4.060250170752064])
+
+
+def test_detours_get_all_their_starts_so_a_feasible_problem_is_not_given_up():
+    assert PlannerConfig().detour_give_up_utilisation == math.inf
+    plan = plan_dynamic_regrasp(GIVE_UP_INIT, GIVE_UP_GOAL)
+    assert plan.success, plan.reason
+    assert plan.validation.valid, plan.validation.failures
+    assert np.any(plan.slide_bulge)
+
+
+@pytest.mark.parametrize("name", ["give_up_utilisation", "detour_give_up_utilisation"])
+@pytest.mark.parametrize("value", [0.0, -1.0, math.nan])
+def test_bad_give_up_thresholds_are_refused(name, value):
+    with pytest.raises(ValueError, match=f"{name} = .* breaks '> 0'"):
+        PlannerConfig(**{name: value})

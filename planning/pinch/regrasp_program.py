@@ -228,6 +228,15 @@ class PlannerConfig:
     # start), it rejected 8 of the first 12 feasible-by-construction problems; the
     # converged-only rule rejected none of the first 10 (9 were solved at start 1).
     give_up_utilisation: float = 1.3
+    # The same rule for the starts of each detoured or re-timed path; math.inf (the
+    # default): every such path gets all max_starts. Why: at 1.3 it rejected a problem
+    # known to be feasible (seed 4's problem 10, 4.6 mm and 6.4 deg: the [0, -8] mm
+    # detour's first start converged above 1.3 x, its second plans). Measured (25 Dec, one
+    # run each) on the 24 problems of the seed 0-4 feasible sets and random20 whose
+    # straight path misses, 1.3 -> inf: feasible 16 -> 17 of 17 planned, 25844 -> 22722
+    # evaluations (120 -> 100 s; fewer on 3, more on 3, the same on 11); random20's 7 all
+    # planned either way, 15220 -> 21590 evaluations (74 -> 102 s, more on 6 of 7).
+    detour_give_up_utilisation: float = math.inf
     # Major iterations per start, and SNOPT's optimality tolerance (a feasible plan
     # within the limits is what matters, not the exact minimum of s).
     max_iterations: int = 300
@@ -316,6 +325,10 @@ class PlannerConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 0:
                 raise ValueError(f"{name} = {value!r} breaks 'an integer >= 0'")
+        for name in ("give_up_utilisation", "detour_give_up_utilisation"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and value > 0):  # NaN fails too
+                raise ValueError(f"{name} = {value!r} breaks '> 0' (math.inf disables)")
         check_in_range("limit_scale", self.limit_scale, 0.1, 1.0)
         check_in_range("early_stop_tolerance", self.early_stop_tolerance, 0.0, 0.1)
         check_in_range("robust_step_limit", self.robust_step_limit, 0.0, 10.0)
@@ -1639,8 +1652,9 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
         try:
             detour = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
                                     arm=problem.arm,
-                                    config=dataclasses.replace(cfg, slide_bulge=bulge,
-                                                               push_first_score_ratio=0.0))
+                                    config=dataclasses.replace(
+                                        cfg, slide_bulge=bulge, push_first_score_ratio=0.0,
+                                        give_up_utilisation=cfg.detour_give_up_utilisation))
         except ValueError:
             off += 1  # the detour leaves the allowed grasps: not a candidate
             return None
@@ -1691,8 +1705,9 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
         # The straight path with its progress re-timed (PlannerConfig.slide_warps).
         variant = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
                                  arm=problem.arm,
-                                 config=dataclasses.replace(cfg, slide_warp=float(warp),
-                                                            slide_bulge=(0.0, 0.0)))
+                                 config=dataclasses.replace(
+                                     cfg, slide_warp=float(warp), slide_bulge=(0.0, 0.0),
+                                     give_up_utilisation=cfg.detour_give_up_utilisation))
         x, _, status, n, _ = _solve_into(variant, stats, f"warp{len(warped) + 1}_")
         evaluations += n
         if _acceptable(variant, x):

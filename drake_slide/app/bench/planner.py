@@ -12,8 +12,9 @@
   here are the planner's, and failures by the give-up rule are its false rejections.
 * ``planner.feasible_jax``: the same 50 problems with the compiled rows
   (``PlannerConfig(evaluator="jax")``), alternating with the default dual evaluation.
-* ``planner.heldout``: 60 more feasible-by-construction problems (30 each of seeds 1
-  and 2; the 50 of seed 0 are the set the planner was tuned on), the default planner
+* ``planner.heldout``: 120 more feasible-by-construction problems (30 each of seeds 1-4;
+  the 50 of seed 0 are the set the planner was tuned on; 3 and 4 were first looked at
+  after the re-timed slides were chosen on 1 and 2), the default planner
   alternating with ``PlannerConfig(slide_leads=(), slide_warps=())`` (the planner
   before the re-timed slides of 25 Dec): the success rate off the tuning set, and what
   the leads and warps add (they run only where the straight path and the compass
@@ -284,12 +285,12 @@ _RETIMED = re.compile(r"slide_bulge \[[^\]]*\] mm \(lead [^)]*\)|slide_warp [-\d
 
 
 @bench.register("planner.heldout",
-                "60 held-out feasible-by-construction regrasps (seeds 1, 2): default vs "
+                "120 held-out feasible-by-construction regrasps (seeds 1-4): default vs "
                 "no re-timed slides, alternating")
 def bench_heldout(quick: bool) -> bench.BenchResult:
     from planning.pinch.feasible_problems import cached_feasible_problems
 
-    problems = [p for seed in (1, 2) for p in cached_feasible_problems(30, seed=seed)]
+    problems = [p for seed in (1, 2, 3, 4) for p in cached_feasible_problems(30, seed=seed)]
     problems = problems[:5] if quick else problems
     fields = {"default": {}, "no_warps": {"slide_leads": (), "slide_warps": ()}}
     runs = {name: [] for name in fields}
@@ -318,7 +319,7 @@ def bench_heldout(quick: bool) -> bench.BenchResult:
     return _result(
         name="planner.heldout",
         description=f"plan {len(problems)} held-out feasible-by-construction regrasps "
-                    "(seeds 1, 2: indices 0-29, 30-59; solve_time)",
+                    "(seeds 1-4: indices 0-29, 30-59, 60-89, 90-119; solve_time)",
         ours=times["default"], theirs=times["no_warps"], repeats=1, extra=extra,
         limit=FEASIBLE_MEDIAN_TARGET,
         baseline_name="the same problems with slide_leads=(), slide_warps=() (no re-timed "
