@@ -38,6 +38,15 @@ LEAD_INIT = np.array([-0.017929162007245286, 0.005561151684452356, 2.30727089681
 LEAD_GOAL = np.array([0.02546617380271317, -0.006690165594027422, 3.2366665459009885])
 
 
+def _simulated(plan):
+    """The plan's hand motion simulated forward by the analytic pinch simulator."""
+    t1, t12 = plan.sliding_interval
+    sim = simulate_pinch(HandMotion.from_trajectory(plan.q_hand, breaks=(t1, t12)),
+                         plan.r_init, plan.params, settle_time=0.5)
+    assert sim.success, sim.reason
+    return sim, t1, t12
+
+
 def _sigma(tau, warp):
     return _slide_path(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.zeros(3), tau, warp)[0]
 
@@ -72,10 +81,7 @@ def test_forward_simulation_slides_with_the_warped_timing(warped_plan):
     assert plan.success, plan.reason
     assert plan.validation.valid, plan.validation.failures
     assert plan.slide_warp == WARP
-    t1, t12 = plan.sliding_interval
-    hand = HandMotion.from_trajectory(plan.q_hand, breaks=(t1, t12))
-    sim = simulate_pinch(hand, plan.r_init, plan.params, settle_time=0.5)
-    assert sim.success, sim.reason
+    sim, t1, t12 = _simulated(plan)
     delta = THESIS_GOAL - THESIS_INIT
     inside = np.nonzero((sim.t > t1) & (sim.t < t12))[0]
     apart = 0.0
@@ -119,10 +125,7 @@ def test_translation_leading_the_rotation_plans_a_held_out_problem_and_slides_so
     assert not any(k.startswith("detour2_") for k in plan.stage_times), plan.stage_times
     # The physics: simulated forward, at mid-slide the translation is ahead of the
     # rotation by 4 lambda sigma (1 - sigma) = lambda (sigma = 1/2) of the regrasp.
-    t1, t12 = plan.sliding_interval
-    hand = HandMotion.from_trajectory(plan.q_hand, breaks=(t1, t12))
-    sim = simulate_pinch(hand, plan.r_init, plan.params, settle_time=0.5)
-    assert sim.success, sim.reason
+    sim, t1, t12 = _simulated(plan)
     k = int(np.searchsorted(sim.t, 0.5 * (t1 + t12)))
     moved = sim.r_f_B[k] - LEAD_INIT
     translation = float(moved[:2] @ delta[:2] / (delta[:2] @ delta[:2]))

@@ -1643,26 +1643,36 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
     tried, off, compass_missed = [], 0, 0
     nearest = (math.inf, None)  # (utilisation, bulge) of the best compass detour tried
 
+    def solve_variant(prefix, **fields):
+        """The problem with these PlannerConfig fields, solved: (variant, x, status, util),
+        or None when its path leaves the allowed grasps (not a candidate)."""
+        nonlocal evaluations
+        try:
+            variant = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
+                                     arm=problem.arm, config=dataclasses.replace(
+                                         cfg, give_up_utilisation=cfg.detour_give_up_utilisation,
+                                         **fields))
+        except ValueError:
+            return None
+        x, _, status, n, _ = _solve_into(variant, stats, prefix)
+        evaluations += n
+        util = float(x[15]) if np.all(np.isfinite(x)) else math.inf
+        return variant, x, status, util
+
     def attempt(bulge, lead=None):
         """Solve along one bulge: the found tuple, or None (and the miss recorded)."""
-        nonlocal evaluations, off, nearest, compass_missed
+        nonlocal off, nearest, compass_missed
         label = f"[{bulge[0] * 1e3:.1f}, {bulge[1] * 1e3:.1f}] mm"
         if lead is not None:
             label += f" (lead {lead:g})"
-        try:
-            detour = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
-                                    arm=problem.arm,
-                                    config=dataclasses.replace(
-                                        cfg, slide_bulge=bulge, push_first_score_ratio=0.0,
-                                        give_up_utilisation=cfg.detour_give_up_utilisation))
-        except ValueError:
-            off += 1  # the detour leaves the allowed grasps: not a candidate
+        solved = solve_variant(f"detour{len(tried) + 1}_", slide_bulge=bulge,
+                               push_first_score_ratio=0.0)
+        if solved is None:
+            off += 1
             return None
-        x, _, status, n, _ = _solve_into(detour, stats, f"detour{len(tried) + 1}_")
-        evaluations += n
+        detour, x, status, util = solved
         if _acceptable(detour, x):
             return detour, x, status + f"; detoured slide path, slide_bulge {label}"
-        util = float(x[15]) if np.all(np.isfinite(x)) else math.inf
         tried.append(f"{label}: {util:.2f} x")
         if lead is None:
             compass_missed += 1
@@ -1671,13 +1681,13 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
         return None
 
     all_leads = np.asarray(cfg.slide_leads, float).reshape(-1)
+    if np.hypot(*problem.delta[:2]) < 1e-3:
+        all_leads = all_leads[:0]  # under 1 mm of translation: no lead to try
     early = min(cfg.leads_before_detours, all_leads.size)
 
     def leads(chosen):
         """The translation ahead of (or behind) the rotation (PlannerConfig.slide_leads)."""
         for lead in chosen:
-            if np.hypot(*problem.delta[:2]) < 1e-3:
-                return None
             if lead == 0.0:
                 continue  # the straight path, solved above
             along = lead * problem.delta[:2]
@@ -1703,17 +1713,14 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
         if warp == cfg.slide_warp and not np.any(cfg.slide_bulge):
             continue  # the path already solved above
         # The straight path with its progress re-timed (PlannerConfig.slide_warps).
-        variant = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
-                                 arm=problem.arm,
-                                 config=dataclasses.replace(
-                                     cfg, slide_warp=float(warp), slide_bulge=(0.0, 0.0),
-                                     give_up_utilisation=cfg.detour_give_up_utilisation))
-        x, _, status, n, _ = _solve_into(variant, stats, f"warp{len(warped) + 1}_")
-        evaluations += n
+        solved = solve_variant(f"warp{len(warped) + 1}_", slide_warp=float(warp),
+                               slide_bulge=(0.0, 0.0))
+        if solved is None:
+            continue
+        variant, x, status, util = solved
         if _acceptable(variant, x):
             found = variant, x, status + f"; straight slide path re-timed, slide_warp {warp:g}"
         else:
-            util = float(x[15]) if np.all(np.isfinite(x)) else math.inf
             warped.append(f"{warp:g}: {util:.2f} x")
     if found is not None:
         return {"found": found, "evaluations": evaluations,

@@ -39,7 +39,6 @@ validated plans. ``--quick`` uses 3 repeats and 5 problems per set.
 from __future__ import annotations
 
 import math
-import re
 import time
 
 import numpy as np
@@ -280,8 +279,19 @@ def bench_feasible_jax(quick: bool) -> bench.BenchResult:
     )
 
 
-# How a re-timed plan's solver_status names its path (see _solve_detoured).
-_RETIMED = re.compile(r"slide_bulge \[[^\]]*\] mm \(lead [^)]*\)|slide_warp [-\d.]+")
+def _retimed(runs) -> dict:
+    """index -> "lead <lambda>" or "warp <a>" for the validated plans whose slide was
+    re-timed (PlannerConfig.slide_leads, slide_warps)."""
+    from planning.pinch.plan import slide_lead
+
+    out = {}
+    for i, (plan, _, _) in enumerate(runs):
+        lead = slide_lead(plan) if plan.success else None
+        if lead is not None:
+            out[i] = f"lead {lead:.2g}"
+        elif plan.success and plan.slide_warp:
+            out[i] = f"warp {plan.slide_warp:g}"
+    return out
 
 
 @bench.register("planner.heldout",
@@ -308,9 +318,7 @@ def bench_heldout(quick: bool) -> bench.BenchResult:
         "no leads or warps: evaluations per plan, median [p95]": [
             _median([p.evaluations for p, _, _ in runs["no_warps"]]),
             _p95([p.evaluations for p, _, _ in runs["no_warps"]])],
-        "planned re-timed (index: how)": {
-            i: m.group(0) for i, (p, _, _) in enumerate(runs["default"])
-            if p.success and (m := _RETIMED.search(p.solver_status))},
+        "planned re-timed (index: how)": _retimed(runs["default"]),
         "failed problems, default (index: reason)": {
             i: p.reason[:160] for i, (p, _, _) in enumerate(runs["default"]) if not p.success},
         "failed problems, no leads or warps (index)": [
