@@ -134,6 +134,15 @@ class PlannerConfig:
     # slip_margin), recovers a feasible robust plan (0 disables; see robustify).
     robust_restore_iterations: int = 40
     robust_restore_fraction: float = 0.8
+    # A robust solve that ends outside the constraints (its iteration limit) hands the
+    # restoration its iterate of largest m whose rows were all within this of their
+    # bounds (and s <= limit_scale), if there was one (0 disables: the restoration starts
+    # from the last iterate; m is capped as above either way). Why: on
+    # feasible problems 6 and 16 of seed 0 the robust solve passed points within 1e-4 of
+    # every bound at m = 0.47-0.50 and then wandered to its 60-iteration limit outside
+    # them (rows 1e-3..0.02 out); the restoration from that last point failed, so the
+    # first solve was resumed and the robust solve run again (607 and 829 evaluations).
+    robust_keep_best: float = 1e-3
     # Fraction of the Table 4.1 velocity/acceleration limits used by the planner.
     limit_scale: float = 0.9
     # Joint position margin kept from the mechanical stops (room for tracking error) [rad].
@@ -219,6 +228,17 @@ class PlannerConfig:
     detour_growth: float = 1.5
     # Solve from up to this many best-scored guesses until one is within the limits.
     max_starts: int = 3
+    # Each detoured or re-timed path (above) first gets this many of its max_starts;
+    # when none of the paths is within the limits, their remaining starts are tried in a
+    # last pass, in the same order (so no start is dropped, only deferred). Why: the
+    # paths that plan mostly plan at their first or second start, and a path that misses
+    # mostly misses at every start. Measured (25 Dec) on the 24 problems of the seed 0-4
+    # feasible sets and random20 whose straight path misses, every start of every path
+    # solved once and the orders replayed from those results: 3 (all starts of a path
+    # before the next path) 41525 evaluations, max 4287 per problem; 2: 31398, max 2856;
+    # 1: 46416, max 6995 (seed 1's problem 10 plans only at a second start); all 24
+    # planned in each order.
+    detour_starts: int = 2
     # Relative poses closer than this are "already there" [m, rad].
     min_regrasp: tuple = (2e-4, math.radians(0.05))
     # A start whose solve *converged* (a local minimum of the utilisation, not an
@@ -256,6 +276,17 @@ class PlannerConfig:
     # fails). Why 2: random problem 9 (a detoured slide) still breaks joint 1's
     # acceleration limit by 0.82 rad/s^2 between the samples at 2x, and plans valid at 4x.
     refine_levels: int = 2
+    # Before that refinement, a plan whose only failures are joint velocity or
+    # acceleration limits broken between the samples is re-solved by the robust solve
+    # alone, from the plan, with s capped at limit_scale x s / peak (peak: the plan's
+    # largest joint rate / its limit on the validation's 1 ms grid), so that the dense
+    # motion would peak at limit_scale if the overshoot between the samples stayed; up to
+    # this many times (0: straight to the refinement). Why: the robust solve spends the
+    # arm's budget up to s = limit_scale at the samples, and between them joint 1's
+    # acceleration peaked above the limit (feasible problem 48 of seed 0: 1.04 x; the
+    # refinement at 2x the samples took 990 evaluations and 6-10 s, the capped robust
+    # solve 14 evaluations, 0.16 s, dense peak 0.79 x, slip margin 0.39 -> 0.27).
+    rate_repairs: int = 2
     # Fraction of the Table 4.1 velocity/acceleration limits a plan may use is
     # ``limit_scale`` (above); constraint tolerance used to declare success (in constraint units).
     feasibility_tolerance: float = 1e-6
@@ -321,7 +352,8 @@ class PlannerConfig:
         check_in_range("slip_margin", self.slip_margin, 0.0, 5.0)
         check_in_range("max_slip_margin", self.max_slip_margin, 0.0, 5.0)
         check_in_range("robust_restore_fraction", self.robust_restore_fraction, 0.0, 1.0)
-        for name in ("robust_max_iterations", "robust_restore_iterations", "refine_levels"):
+        for name in ("robust_max_iterations", "robust_restore_iterations", "refine_levels",
+                     "rate_repairs"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 0:
                 raise ValueError(f"{name} = {value!r} breaks 'an integer >= 0'")
@@ -331,6 +363,7 @@ class PlannerConfig:
                 raise ValueError(f"{name} = {value!r} breaks '> 0' (math.inf disables)")
         check_in_range("limit_scale", self.limit_scale, 0.1, 1.0)
         check_in_range("early_stop_tolerance", self.early_stop_tolerance, 0.0, 0.1)
+        check_in_range("robust_keep_best", self.robust_keep_best, 0.0, 0.1)
         check_in_range("robust_step_limit", self.robust_step_limit, 0.0, 10.0)
         check_in_range("snopt_elastic_weight", self.snopt_elastic_weight, 0.0)
         if not isinstance(self.snopt_hessian_frequency, int) or self.snopt_hessian_frequency < 0:
@@ -353,6 +386,10 @@ class PlannerConfig:
         if not isinstance(self.leads_before_detours, int) or self.leads_before_detours < 0:
             raise ValueError(f"leads_before_detours = {self.leads_before_detours!r} breaks "
                              "'an integer >= 0'")
+        for name in ("max_starts", "detour_starts"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} = {value!r} breaks 'an integer >= 1'")
         if not isinstance(self.max_detours, int) or not 0 <= self.max_detours <= 8:
             raise ValueError(f"max_detours = {self.max_detours!r} breaks 'an integer in [0, 8]'")
         check_in_range("push_first_score_ratio", self.push_first_score_ratio, 0.0, 1e6)
@@ -1073,6 +1110,11 @@ class _Evaluator:
         self.stop_tolerance = 0.0
         self.stop_point = None
         self.stop_reason = ""
+        # Robust solve (PlannerConfig.robust_keep_best): armed with a tolerance, the point
+        # [z, s, m] with the largest m among those within it and within the limits.
+        self.keep_tolerance = 0.0
+        self.best_point = None
+        self.best_excess = math.inf
 
     def values(self, z_float: np.ndarray) -> dict:
         """name -> (Dual value, lower, upper) of the program rows at z_float."""
@@ -1083,7 +1125,22 @@ class _Evaluator:
             self.evaluations += 1
             if self.stop_tolerance > 0 and self.stop_point is None:
                 self._check_stop(z_float)
+            if self.keep_tolerance > 0:
+                self._keep_best(z_float)
         return self._values
+
+    def _keep_best(self, z_float: np.ndarray) -> None:
+        cfg = self.problem.config
+        if z_float.shape[0] != 17 or not z_float[15] <= cfg.limit_scale:
+            return
+        if self.best_point is not None and not z_float[16] > self.best_point[16]:
+            return
+        times = z_float[:3]
+        if np.any(times < cfg.min_phase_time) or np.any(times > cfg.max_phase_time):
+            return
+        worst = max(0.0, *_row_excess(self._values).values())
+        if worst <= self.keep_tolerance:
+            self.best_point, self.best_excess = np.array(z_float), worst
 
     def _check_stop(self, z_float: np.ndarray) -> None:
         cfg = self.problem.config
@@ -1171,7 +1228,7 @@ def _start(problem: RegraspProblem, guess: np.ndarray) -> np.ndarray:
 
 
 def _build_program(problem: RegraspProblem, x0: np.ndarray, robust: bool = False,
-                   margin_cap: float | None = None):
+                   margin_cap: float | None = None, polish: bool = False):
     cfg = problem.config
     prog = MathematicalProgram()
     x = prog.NewContinuousVariables(15, "z")
@@ -1198,7 +1255,8 @@ def _build_program(problem: RegraspProblem, x0: np.ndarray, robust: bool = False
             binding = prog.AddConstraint(evaluator.make((name,)), lower, upper, xs,
                                          description=name)
             binding.evaluator().set_description(name)
-    prog.AddLinearCost(_objective_weights(problem, robust), 0.0, xs)
+    if not polish:  # polish: a feasibility problem (no cost), see robustify
+        prog.AddLinearCost(_objective_weights(problem, robust), 0.0, xs)
     if cfg.regularisation > 0:
         scale = np.array([0.1] * 3 + [0.05, 0.05, 0.3] * 2 + [0.5, 0.5, 3.0] + [0.05, 0.05, 0.3])
         prog.AddQuadraticErrorCost(np.diag(cfg.regularisation / scale**2), x0[:15], x)
@@ -1257,11 +1315,14 @@ def _solve_slsqp(problem: RegraspProblem, x0: np.ndarray, robust: bool,
 def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
                 x0: np.ndarray | None = None, robust: bool = False,
                 margin_cap: float | None = None, iterations: int | None = None,
-                early_stop: bool = False):
+                early_stop: bool = False, keep_best: bool = False, polish: bool = False):
     """One solve from a heuristic guess (or from x0); ``margin_cap`` bounds the robust
     solve's m from above and ``iterations`` overrides the iteration budget. With
     ``early_stop`` a first solve by SNOPT or IPOPT ends at the first iterate within
-    ``early_stop_tolerance`` (status ``kEarlyStop``; see PlannerConfig)."""
+    ``early_stop_tolerance`` (status ``kEarlyStop``; see PlannerConfig). With
+    ``keep_best`` a robust solve that ends outside the constraints returns its iterate of
+    largest margin within ``robust_keep_best`` of the bounds instead (if any); ``polish``
+    drops the cost (a feasibility problem from x0)."""
     x0 = _start(problem, guess) if x0 is None else x0
     cfg = problem.config
     if iterations is None:
@@ -1269,7 +1330,7 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
     if cfg.solver == "slsqp":
         x, ok, status, evaluations = _solve_slsqp(problem, x0, robust, margin_cap, iterations)
         return x, ok, status, evaluations
-    prog, xs, evaluator = _build_program(problem, x0, robust, margin_cap)
+    prog, xs, evaluator = _build_program(problem, x0, robust, margin_cap, polish)
     options = SolverOptions()
     if cfg.solver == "snopt":
         solver = SnoptSolver()
@@ -1302,6 +1363,8 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
         raise ValueError(f"solver = {cfg.solver!r} is not available in this pydrake build")
     if early_stop and not robust and cfg.early_stop_tolerance > 0:
         evaluator.stop_tolerance = cfg.early_stop_tolerance
+    if keep_best and robust and cfg.robust_keep_best > 0:
+        evaluator.keep_tolerance = cfg.robust_keep_best
     try:
         result = solver.Solve(prog, x0, options)
     except (_EarlyStop, RuntimeError):
@@ -1321,6 +1384,11 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
             groups = sorted({name.split("[")[0] for name in failed})
         if groups:
             status += "; infeasible: " + ", ".join(groups)
+        best = evaluator.best_point
+        if best is not None and not _acceptable(problem, x[:15]):
+            status += (f"; kept its iterate with the largest margin within "
+                       f"{evaluator.best_excess:.1e} of the bounds (m = {best[16]:.3f})")
+            x = best
     return x, bool(result.is_success()), status, evaluator.evaluations
 
 
@@ -1352,12 +1420,14 @@ def _acceptable(problem: RegraspProblem, x: np.ndarray) -> bool:
 
 
 def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None,
-                  stats: dict | None = None):
+                  stats: dict | None = None, starts: tuple | None = None):
     """Solve; returns (x = [z, s], solver_success, status, evaluations, solve seconds).
 
     Without ``guess`` it starts from the best-scored heuristic guess and, while the
     result is not within the limits, from the next ones (up to ``max_starts``),
-    keeping the best (lowest utilisation among feasible, else lowest violation).
+    keeping the best (lowest utilisation among feasible, else lowest violation);
+    ``starts = (first, stop)`` runs only those of the max_starts guesses (scored once
+    per problem, see :func:`_start_guesses`).
     It gives up early (``PlannerConfig.give_up_utilisation``) when a start converges to
     a motion needing far more than the limits allow. ``stats`` (a dict) receives the
     evaluation count, the starts tried and the seconds of each stage.
@@ -1366,17 +1436,19 @@ def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None,
     stats = {} if stats is None else stats
     times = stats.setdefault("stage_times", {})
     cfg = problem.config
-    # initial_guess(count=1) returns one array, not a list: make rows either way.
+    first = 0
     if guess is not None:
         guesses = np.atleast_2d(np.asarray(guess, float)[:15])
     else:
-        t0 = time.perf_counter()
-        guesses = np.atleast_2d(problem.initial_guess(count=cfg.max_starts))
-        times["guess_scoring"] = time.perf_counter() - t0
+        guesses = _start_guesses(problem, times)
+        first, stop = (0, len(guesses)) if starts is None else starts
+        guesses = guesses[first:stop]
+        if len(guesses) == 0:
+            raise ValueError(f"starts = {starts} selects none of the {cfg.max_starts} starts")
     best = None
     total_evaluations = 0
     stats["gave_up"] = ""
-    for attempt, g in enumerate(guesses):
+    for attempt, g in enumerate(guesses, start=first):
         t0 = time.perf_counter()
         x, ok, status, evaluations = _solve_once(problem, g, early_stop=True)
         times[f"solve_start{attempt + 1}"] = time.perf_counter() - t0
@@ -1402,6 +1474,19 @@ def solve_program(problem: RegraspProblem, *, guess: np.ndarray | None = None,
     _, x, ok, status = best
     stats["evaluations"] = stats.get("evaluations", 0) + total_evaluations
     return x, ok, status, total_evaluations, time.perf_counter() - start
+
+
+def _start_guesses(problem: RegraspProblem, times: dict) -> np.ndarray:
+    """The max_starts best-scored heuristic guesses of the problem, (k, 15), scored once
+    (the scoring's seconds go into ``times["guess_scoring"]``)."""
+    guesses = getattr(problem, "_start_guesses", None)
+    if guesses is None:
+        t0 = time.perf_counter()
+        # initial_guess(count=1) returns one array, not a list: make rows either way.
+        guesses = np.atleast_2d(problem.initial_guess(count=problem.config.max_starts))
+        problem._start_guesses = guesses
+        times["guess_scoring"] = time.perf_counter() - t0
+    return guesses
 
 
 def _finish_early(problem: RegraspProblem, x: np.ndarray, status: str, times: dict):
@@ -1443,7 +1528,18 @@ def robustify(problem: RegraspProblem, x: np.ndarray):
         # Solved already from the early-stopped first solve (its effort counted there).
         return cached[1]
     x0 = np.concatenate([x[:15], [min(float(x[15]), cfg.limit_scale), cfg.slip_margin]])
-    xr, ok, status, evaluations = _solve_once(problem, x0=x0, robust=True)
+    xr, ok, status, evaluations = _solve_once(problem, x0=x0, robust=True, keep_best=True)
+    if (cfg.robust_restore_iterations > 0 and "kept its iterate" in status
+            and np.all(np.isfinite(xr)) and not _acceptable(problem, xr[:15])):
+        # A kept iterate (robust_keep_best) is within 1e-3 of every bound: first only
+        # restore feasibility from it (no cost, m at most its own value).
+        xp, _, status_p, evaluations_p = _solve_once(
+            problem, x0=xr, robust=True, margin_cap=float(xr[16]),
+            iterations=cfg.robust_restore_iterations, polish=True)
+        evaluations += evaluations_p
+        status += f"; feasibility restored from there: {status_p}"
+        if np.all(np.isfinite(xp)) and _acceptable(problem, xp[:15]):
+            xr = xp
     if (cfg.robust_restore_iterations > 0 and np.all(np.isfinite(xr))
             and not _acceptable(problem, xr[:15]) and xr[16] > cfg.slip_margin + 1e-3):
         # Measured on the small-correction replans: the robust solve often ends at its
@@ -1571,6 +1667,14 @@ def plan_dynamic_regrasp(
             validation = plan.validation = validate_plan(
                 plan, joint_margins=exact_joint_margins(problem, plan.decision_variables))
             stats["stage_times"]["validation"] = time.perf_counter() - t0
+        if not validation.valid and plan is not None and config.rate_repairs > 0:
+            t0 = time.perf_counter()
+            repaired, repair_status = _rate_repaired(problem, xr if xr is not None else x,
+                                                     plan, knot_dt, base, stats)
+            stats["stage_times"]["rate_repair"] = time.perf_counter() - t0
+            if repaired is not None:
+                return record(repaired)
+            base["solver_status"] = repair_status  # the refinement's status goes on from it
         if not validation.valid and refine and config.refine_levels > 0:
             # Constraints hold at the samples but not everywhere: re-solve with twice the
             # samples (up to refine_levels times), starting from this solution.
@@ -1631,7 +1735,9 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
     rotation), the compass detours of :func:`detour_bulges`, the nearest compass miss once
     more bowed ``detour_growth`` times further (if it needed at most
     ``give_up_utilisation`` x ``limit_scale``), the other leads, then the straight path
-    re-timed by each of ``slide_warps`` (:func:`_progress_derivatives`).
+    re-timed by each of ``slide_warps`` (:func:`_progress_derivatives`). Each path gets
+    its first ``detour_starts`` starts; when none is within the limits, the missed paths'
+    remaining starts follow in the same order (a last pass).
 
     Returns {"found": (problem, x, status) or None, "evaluations", "seconds", "report"};
     the stage times go into stats["stage_times"] as ``detour<k>_<stage>`` and
@@ -1639,13 +1745,16 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
     """
     start = time.perf_counter()
     cfg = problem.config
+    first_pass = min(cfg.detour_starts, cfg.max_starts)
     evaluations = 0
-    tried, off, compass_missed = [], 0, 0
+    missed = []  # [kind ("detour" / "warp"), label, utilisation, variant, prefix, suffix]
+    off, compass_missed = 0, 0
     nearest = (math.inf, None)  # (utilisation, bulge) of the best compass detour tried
 
-    def solve_variant(prefix, **fields):
-        """The problem with these PlannerConfig fields, solved: (variant, x, status, util),
-        or None when its path leaves the allowed grasps (not a candidate)."""
+    def solve_variant(kind, label, suffix, **fields):
+        """The problem with these PlannerConfig fields, solved from its first starts: the
+        found tuple; None after a miss (recorded in ``missed``, its utilisation returned
+        through the record) or when its path leaves the allowed grasps (``"off"``)."""
         nonlocal evaluations
         try:
             variant = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
@@ -1653,11 +1762,15 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
                                          cfg, give_up_utilisation=cfg.detour_give_up_utilisation,
                                          **fields))
         except ValueError:
-            return None
-        x, _, status, n, _ = _solve_into(variant, stats, prefix)
+            return "off"
+        prefix = f"{kind}{sum(m[0] == kind for m in missed) + 1}_"
+        x, _, status, n, _ = _solve_into(variant, stats, prefix, starts=(0, first_pass))
         evaluations += n
+        if _acceptable(variant, x):
+            return variant, x, status + suffix
         util = float(x[15]) if np.all(np.isfinite(x)) else math.inf
-        return variant, x, status, util
+        missed.append([kind, label, util, variant, prefix, suffix])
+        return None
 
     def attempt(bulge, lead=None):
         """Solve along one bulge: the found tuple, or None (and the miss recorded)."""
@@ -1665,20 +1778,16 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
         label = f"[{bulge[0] * 1e3:.1f}, {bulge[1] * 1e3:.1f}] mm"
         if lead is not None:
             label += f" (lead {lead:g})"
-        solved = solve_variant(f"detour{len(tried) + 1}_", slide_bulge=bulge,
-                               push_first_score_ratio=0.0)
-        if solved is None:
+        out = solve_variant("detour", label, f"; detoured slide path, slide_bulge {label}",
+                            slide_bulge=bulge, push_first_score_ratio=0.0)
+        if out == "off":
             off += 1
             return None
-        detour, x, status, util = solved
-        if _acceptable(detour, x):
-            return detour, x, status + f"; detoured slide path, slide_bulge {label}"
-        tried.append(f"{label}: {util:.2f} x")
-        if lead is None:
+        if out is None and lead is None:
             compass_missed += 1
-            if util < nearest[0]:
-                nearest = (util, bulge)
-        return None
+            if missed[-1][2] < nearest[0]:
+                nearest = (missed[-1][2], bulge)
+        return out
 
     all_leads = np.asarray(cfg.slide_leads, float).reshape(-1)
     if np.hypot(*problem.delta[:2]) < 1e-3:
@@ -1706,25 +1815,32 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
         found = attempt(grown)
     if found is None:
         found = leads(all_leads[early:])
-    warped = []
     for warp in np.asarray(cfg.slide_warps, float).reshape(-1):
         if found is not None:
             break
         if warp == cfg.slide_warp and not np.any(cfg.slide_bulge):
             continue  # the path already solved above
         # The straight path with its progress re-timed (PlannerConfig.slide_warps).
-        solved = solve_variant(f"warp{len(warped) + 1}_", slide_warp=float(warp),
-                               slide_bulge=(0.0, 0.0))
-        if solved is None:
+        out = solve_variant("warp", f"{warp:g}", f"; straight slide path re-timed, slide_warp "
+                            f"{warp:g}", slide_warp=float(warp), slide_bulge=(0.0, 0.0))
+        found = None if out == "off" else out
+    for record in missed:
+        # The last pass: the remaining starts of every missed path, in the same order.
+        kind, label, util, variant, prefix, suffix = record
+        if found is not None or len(variant._start_guesses) <= first_pass:
             continue
-        variant, x, status, util = solved
+        x, _, status, n, _ = _solve_into(variant, stats, prefix,
+                                         starts=(first_pass, cfg.max_starts))
+        evaluations += n
         if _acceptable(variant, x):
-            found = variant, x, status + f"; straight slide path re-timed, slide_warp {warp:g}"
-        else:
-            warped.append(f"{warp:g}: {util:.2f} x")
+            found = variant, x, status + suffix + f" (start {first_pass + 1} or later)"
+        elif np.all(np.isfinite(x)):
+            record[2] = min(util, float(x[15]))
     if found is not None:
         return {"found": found, "evaluations": evaluations,
                 "seconds": time.perf_counter() - start, "report": ""}
+    tried = [f"{m[1]}: {m[2]:.2f} x" for m in missed if m[0] == "detour"]
+    warped = [f"{m[1]}: {m[2]:.2f} x" for m in missed if m[0] == "warp"]
     report = ""
     if tried or off:
         report = ("detoured slide paths (slide_bulge) tried too: " + (", ".join(tried) or "none")
@@ -1732,19 +1848,20 @@ def _solve_detoured(problem: RegraspProblem, stats: dict) -> dict:
     if warped:
         report += ("; " if report else "") + "re-timed slides (slide_warp) tried too: " + (
             ", ".join(warped))
-    return {"found": None, "evaluations": evaluations,
+    return {"found": found, "evaluations": evaluations,
             "seconds": time.perf_counter() - start, "report": report}
 
 
-def _solve_into(problem: RegraspProblem, stats: dict, prefix: str, guess=None):
+def _solve_into(problem: RegraspProblem, stats: dict, prefix: str, guess=None, starts=None):
     """:func:`solve_program` whose effort adds to ``stats`` (evaluations, starts) and
     whose stage times go in as ``<prefix><stage>`` beside the earlier ones."""
     sub = {"stage_times": {}}
-    out = solve_program(problem, guess=guess, stats=sub)
+    out = solve_program(problem, guess=guess, stats=sub, starts=starts)
     stats["evaluations"] = stats.get("evaluations", 0) + sub.get("evaluations", 0)
     stats["starts_tried"] = stats.get("starts_tried", 0) + sub.get("starts_tried", 0)
     for key, value in sub["stage_times"].items():
-        stats["stage_times"][prefix + key] = value
+        # (a prefix's last-pass starts add to its first-pass stages)
+        stats["stage_times"][prefix + key] = stats["stage_times"].get(prefix + key, 0.0) + value
     return out
 
 
@@ -1755,6 +1872,70 @@ def binding_constraints(problem: RegraspProblem, x: np.ndarray, *, tol: float = 
         return []
     values = problem.constraints(np.asarray(x[:16], float))
     return [name for name in CONSTRAINT_NAMES if float(np.min(values[name])) <= tol]
+
+
+_RATE_KINDS = ("joint_velocity", "joint_acceleration")
+
+
+def dense_utilisation(problem: RegraspProblem, z: np.ndarray, *, dt: float = 1e-3) -> float:
+    """The largest joint velocity or acceleration / its Table 4.1 limit of the closed-form
+    motion of ``z`` on a ``dt`` grid and at the phase boundaries (the validation's grid),
+    not only at the optimiser's samples."""
+    t1, t2, t3 = (float(v) for v in z[:3])
+    total = t1 + t2 + t3
+    t = np.unique(np.concatenate([np.arange(0.0, total, dt), [t1, t1 + t2, total]]))
+    motion = dense_motion(problem, z, t)
+    joints = problem.arm.joint_motion(motion["q_f"], motion["q_f_dot"], motion["q_f_ddot"])
+    return _utilisation(joints, problem.arm.limits)
+
+
+def _rate_repaired(problem, x, plan, knot_dt, base, stats):
+    """A plan that breaks only joint rate limits between the samples, re-solved by the
+    robust solve with s capped below limit_scale (PlannerConfig.rate_repairs): (the valid
+    plan or None, the solver status with what the repair did); after None the
+    refinement runs as before."""
+    from planning.pinch.validation import validate_plan
+
+    config = problem.config
+    status = base["solver_status"]
+    for attempt in range(config.rate_repairs):
+        failures = plan.validation.failures
+        if not failures or not all(f.startswith(_RATE_KINDS) for f in failures):
+            return None, status
+        z = plan.decision_variables
+        peak = dense_utilisation(problem, z)
+        s_plan = float(base["constraint_residuals"].get("utilisation", config.limit_scale))
+        cap = config.limit_scale * min(s_plan, config.limit_scale) / peak
+        if not (np.isfinite(cap) and cap > 0.1):
+            return None, status
+        capped = RegraspProblem(problem.r_init, problem.r_goal, params=problem.params,
+                                arm=problem.arm,
+                                config=dataclasses.replace(config, limit_scale=float(cap)))
+        xr, status_r, evaluations, seconds = robustify(capped, np.asarray(x[:16], float))
+        stats["evaluations"] += evaluations
+        status += (f"; rate repair {attempt + 1}: between the samples the plan needs "
+                   f"{peak:.3f} x the rate limits, robust solve with s <= {cap:.3f}: "
+                   f"{status_r}")
+        if xr is None:
+            return None, status
+        z, margin = xr[:15], float(xr[16])
+        res = residuals(capped, z)
+        res["utilisation"], res["slip_margin"] = float(xr[15]), margin
+        base = dict(base, solver_status=status, solve_time=base["solve_time"] + seconds,
+                    constraint_residuals=res, decision_variables=z)
+        plan, unreachable = _built(capped, z, knot_dt=knot_dt, **base)
+        if plan is None:
+            return None, status
+        plan.validation = validate_plan(
+            plan, joint_margins=exact_joint_margins(capped, plan.decision_variables))
+        if plan.validation.valid:
+            plan.reason = (f"solved by {config.solver} in {base['solve_time']:.3f} s "
+                           f"({stats['evaluations']} evaluations), the robust solve repeated "
+                           f"with s <= {cap:.3f} (rates between the samples); slip margin "
+                           f"{margin:.2f}")
+            return plan, status
+        problem, x = capped, xr
+    return None, status
 
 
 def _refined(problem, z, elapsed, knot_dt, base, first_validation, stats):
