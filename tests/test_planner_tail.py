@@ -141,3 +141,18 @@ def test_a_robust_solve_ending_outside_the_rows_restores_its_best_iterate():
     # second robust solve), well above the floor.
     assert plan.constraint_residuals["slip_margin"] > 0.4
     assert "resumed" not in plan.solver_status
+
+
+def test_the_robust_solve_stops_once_its_margin_is_at_the_bound():
+    cfg = PlannerConfig()
+    plan = plan_dynamic_regrasp(THESIS_INIT, THESIS_GOAL, config=cfg)
+    assert plan.success, plan.reason
+    assert plan.validation.valid, plan.validation.failures
+    assert f"robust solve: kEarlyStop (m = {cfg.max_slip_margin:.3f} at its bound" in (
+        plan.solver_status)
+    # restored to the rows' tolerance without giving up the margin
+    assert plan.constraint_residuals["slip_margin"] == pytest.approx(cfg.max_slip_margin, abs=0.01)
+    off = plan_dynamic_regrasp(THESIS_INIT, THESIS_GOAL,
+                               config=PlannerConfig(robust_stop_at_max=False))
+    assert "robust solve: kEarlyStop" not in off.solver_status
+    assert off.constraint_residuals["slip_margin"] == pytest.approx(cfg.max_slip_margin, abs=0.01)

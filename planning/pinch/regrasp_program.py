@@ -141,8 +141,23 @@ class PlannerConfig:
     # feasible problems 6 and 16 of seed 0 the robust solve passed points within 1e-4 of
     # every bound at m = 0.47-0.50 and then wandered to its 60-iteration limit outside
     # them (rows 1e-3..0.02 out); the restoration from that last point failed, so the
-    # first solve was resumed and the robust solve run again (607 and 829 evaluations).
+    # first solve was resumed and the robust solve run again (607 and 829 evaluations;
+    # with it 320 and 496). With the two changes above, on the 190 problems of the seed
+    # 0-4 feasible sets and random20 (25 Dec, one run each): 190/190 before and after,
+    # evaluations 77405 -> 63442 (fewer on 55, more on 6), seed 0's p95 918 -> 506, slip
+    # margin mean 0.450 -> 0.471 (none at the floor; one before).
     robust_keep_best: float = 1e-3
+    # ... and such an iterate with m at max_slip_margin ends the robust solve there (the
+    # rest of the solve could only shorten the motion). Why: on feasible problems 2 and 34
+    # of seed 0 the robust solve reached m = 0.5 within 4e-4 of every bound (problem 2:
+    # exactly feasible) and ran on to its iteration limit. Measured (25 Dec, the 190
+    # problems of the seed 0-4 feasible sets and random20, one run each): 190/190 either
+    # way, evaluations 63442 -> 58877 (median 155 -> 128.5; fewer on 131, more on 9),
+    # seed 0's p95 506 -> 433; slip margin mean 0.471 -> 0.470; the thesis plan 74 -> 71
+    # evaluations, margin 0.4999. The cost: the plan is where SNOPT's path crosses the
+    # bound, not an optimum, so round-off moves it more (the thesis plan with the dual
+    # and the compiled rows: phase times 2.7 ms apart, 6e-8 s without this stop).
+    robust_stop_at_max: bool = True
     # Fraction of the Table 4.1 velocity/acceleration limits used by the planner.
     limit_scale: float = 0.9
     # Joint position margin kept from the mechanical stops (room for tracking error) [rad].
@@ -235,8 +250,8 @@ class PlannerConfig:
     # mostly misses at every start. Measured (25 Dec) on the 24 problems of the seed 0-4
     # feasible sets and random20 whose straight path misses, every start of every path
     # solved once and the orders replayed from those results: 3 (all starts of a path
-    # before the next path) 41525 evaluations, max 4287 per problem; 2: 31398, max 2856;
-    # 1: 46416, max 6995 (seed 1's problem 10 plans only at a second start); all 24
+    # before the next path) 43737 evaluations, max 4287 per problem; 2: 32909, max 2856;
+    # 1: 47707, max 6995 (seed 1's problem 10 plans only at a second start); all 24
     # planned in each order.
     detour_starts: int = 2
     # Relative poses closer than this are "already there" [m, rad].
@@ -1115,6 +1130,7 @@ class _Evaluator:
         self.keep_tolerance = 0.0
         self.best_point = None
         self.best_excess = math.inf
+        self.keep_stop_margin = math.inf  # ... and it ends the solve at a margin this large
 
     def values(self, z_float: np.ndarray) -> dict:
         """name -> (Dual value, lower, upper) of the program rows at z_float."""
@@ -1141,6 +1157,12 @@ class _Evaluator:
         worst = max(0.0, *_row_excess(self._values).values())
         if worst <= self.keep_tolerance:
             self.best_point, self.best_excess = np.array(z_float), worst
+            if z_float[16] >= self.keep_stop_margin:
+                # The margin is at its upper bound: nothing left to gain (but time).
+                self.stop_point = self.best_point
+                self.stop_reason = (f"m = {z_float[16]:.3f} at its bound with the rows "
+                                    f"within {worst:.1e} of theirs")
+                raise _EarlyStop(self.stop_reason)
 
     def _check_stop(self, z_float: np.ndarray) -> None:
         cfg = self.problem.config
@@ -1365,6 +1387,9 @@ def _solve_once(problem: RegraspProblem, guess: np.ndarray | None = None, *,
         evaluator.stop_tolerance = cfg.early_stop_tolerance
     if keep_best and robust and cfg.robust_keep_best > 0:
         evaluator.keep_tolerance = cfg.robust_keep_best
+        if cfg.robust_stop_at_max:
+            evaluator.keep_stop_margin = (cfg.max_slip_margin if margin_cap is None
+                                          else margin_cap) - 1e-9
     try:
         result = solver.Solve(prog, x0, options)
     except (_EarlyStop, RuntimeError):
@@ -1529,7 +1554,8 @@ def robustify(problem: RegraspProblem, x: np.ndarray):
         return cached[1]
     x0 = np.concatenate([x[:15], [min(float(x[15]), cfg.limit_scale), cfg.slip_margin]])
     xr, ok, status, evaluations = _solve_once(problem, x0=x0, robust=True, keep_best=True)
-    if (cfg.robust_restore_iterations > 0 and "kept its iterate" in status
+    if (cfg.robust_restore_iterations > 0
+            and ("kept its iterate" in status or status.startswith("kEarlyStop"))
             and np.all(np.isfinite(xr)) and not _acceptable(problem, xr[:15])):
         # A kept iterate (robust_keep_best) is within 1e-3 of every bound: first only
         # restore feasibility from it (no cost, m at most its own value).
