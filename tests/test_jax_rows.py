@@ -101,14 +101,14 @@ def test_gauge_rows_match_the_newton_solver_and_vanish_at_zero():
 
 def test_planner_with_the_compiled_rows_plans_the_thesis_example():
     # A different evaluation order changes SNOPT's path by round-off only: the same
-    # plan to where that path crosses the early stops (the first solve's at rows within
-    # 1e-3, the robust solve's at the margin's bound: 2.7 ms apart in T1 on 25 Dec, 6e-8
-    # when the robust solve ran to its optimum), validated by the forward simulation.
+    # plan to the solver's tolerance, validated by the forward simulation. (With
+    # robust_stop_at_max the robust solve ends where its path crosses the margin's bound
+    # instead of at its optimum: 2.7 ms apart in T1, 160 ms with another CPU's round-off.)
     dual = plan_dynamic_regrasp(THESIS_INIT, THESIS_GOAL)
     jax_plan = plan_dynamic_regrasp(THESIS_INIT, THESIS_GOAL,
                                     config=PlannerConfig(evaluator="jax"))
     assert jax_plan.success and jax_plan.validation.valid, jax_plan.reason
-    np.testing.assert_allclose(jax_plan.phase_times, dual.phase_times, atol=5e-3)
+    np.testing.assert_allclose(jax_plan.phase_times, dual.phase_times, atol=2e-3)
     assert jax_plan.constraint_residuals["slip_margin"] == pytest.approx(
         dual.constraint_residuals["slip_margin"], abs=0.01)
     assert jax_plan.evaluations > 0

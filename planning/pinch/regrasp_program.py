@@ -147,17 +147,18 @@ class PlannerConfig:
     # evaluations 77405 -> 63442 (fewer on 55, more on 6), seed 0's p95 918 -> 506, slip
     # margin mean 0.450 -> 0.471 (none at the floor; one before).
     robust_keep_best: float = 1e-3
-    # ... and such an iterate with m at max_slip_margin ends the robust solve there (the
-    # rest of the solve could only shorten the motion). Why: on feasible problems 2 and 34
-    # of seed 0 the robust solve reached m = 0.5 within 4e-4 of every bound (problem 2:
-    # exactly feasible) and ran on to its iteration limit. Measured (25 Dec, the 190
-    # problems of the seed 0-4 feasible sets and random20, one run each): 190/190 either
-    # way, evaluations 63442 -> 58877 (median 155 -> 128.5; fewer on 131, more on 9),
-    # seed 0's p95 506 -> 433; slip margin mean 0.471 -> 0.470; the thesis plan 74 -> 71
-    # evaluations, margin 0.4999. The cost: the plan is where SNOPT's path crosses the
-    # bound, not an optimum, so round-off moves it more (the thesis plan with the dual
-    # and the compiled rows: phase times 2.7 ms apart, 6e-8 s without this stop).
-    robust_stop_at_max: bool = True
+    # With robust_stop_at_max such an iterate with m at max_slip_margin also ends the robust
+    # solve there (the rest of the solve could only shorten the motion); off by default.
+    # Why it is off: the plan is then where SNOPT's path crosses the bound, not an
+    # optimum, and round-off moves it by a lot. The thesis plan: with the stop, the dual
+    # and the compiled rows give phase times [0.183, 0.181, 0.302] and [0.181, 0.181,
+    # 0.303] s, and with another CPU's round-off simulated (OPENBLAS_CORETYPE=Sandybridge,
+    # NPY_DISABLE_CPU_FEATURES=X86_V3) the dual rows [0.342, 0.181, 0.297]; without it all
+    # four [0.1797, 0.1808, 0.3029] (the margin 0.5 either way). What it would save
+    # (25 Dec, the 190 problems of the seed 0-4 feasible sets and random20, one run each):
+    # 190/190 either way, evaluations 63442 -> 58877 (median 155 -> 128.5; fewer on 131,
+    # more on 9), seed 0's p95 506 -> 433; slip margin mean 0.471 -> 0.470.
+    robust_stop_at_max: bool = False
     # Fraction of the Table 4.1 velocity/acceleration limits used by the planner.
     limit_scale: float = 0.9
     # Joint position margin kept from the mechanical stops (room for tracking error) [rad].
