@@ -70,7 +70,11 @@ def test_a_dying_worker_is_reported_and_retried_once(engine):
     (outcome,) = run_tasks(functools.partial(os._exit, 3), [Task("crash", {})],
                            engine=engine, report=messages.append)
     assert not outcome.ok and outcome.attempts == 2, outcome
-    assert len(messages) == 2 and "task crash with inputs {}" in messages[0], messages
+    # Besides the two task reports, only a teardown note may come (a nanny still
+    # restarting the killed worker when the cluster closes; see engine._close_cluster).
+    task = [m for m in messages if "did not close cleanly" not in m]
+    assert len(task) == 2 and "task crash with inputs {}" in task[0], messages
+    assert len(messages) - len(task) <= 1, messages
 
 
 def test_unreachable_scheduler_is_one_line_error():

@@ -345,5 +345,19 @@ def _run_dask(function, tasks, engine, progress, report) -> dict[str, TaskOutcom
     finally:
         client.close()
         if cluster is not None:
-            cluster.close()
+            _close_cluster(cluster, report)
     return tracker.outcomes
+
+
+def _close_cluster(cluster, report) -> None:
+    """Close the local cluster; an error while tearing it down is reported, not raised
+    (the outcomes are complete by then). Seen (25 Dec, a loaded machine): after a task
+    killed its worker twice, the nanny was still restarting it when the cluster closed,
+    and distributed's Nanny.kill raised "AssertionError: can only join a started
+    process" out of cluster.close()."""
+    try:
+        cluster.close()
+    except Exception as error:  # noqa: BLE001 - teardown only; reported below
+        if report is not None:
+            report(f"the local Dask cluster did not close cleanly ({_one_line(error)}); "
+                   "its processes end with this one")
