@@ -1146,16 +1146,23 @@ class _Evaluator:
                 self._keep_best(z_float)
         return self._values
 
-    def _keep_best(self, z_float: np.ndarray) -> None:
+    def _excess(self, z_float: np.ndarray, size: int) -> float:
+        """The worst row's excess at this point of a program of ``size`` variables (the
+        rows just evaluated), or inf when the point is not a candidate: another program,
+        s above limit_scale or a phase time outside its bounds."""
         cfg = self.problem.config
-        if z_float.shape[0] != 17 or not z_float[15] <= cfg.limit_scale:
-            return
-        if self.best_point is not None and not z_float[16] > self.best_point[16]:
-            return
+        if z_float.shape[0] != size or not z_float[15] <= cfg.limit_scale:
+            return math.inf
         times = z_float[:3]
         if np.any(times < cfg.min_phase_time) or np.any(times > cfg.max_phase_time):
+            return math.inf
+        return max(0.0, *_row_excess(self._values).values())
+
+    def _keep_best(self, z_float: np.ndarray) -> None:
+        if (z_float.shape[0] == 17 and self.best_point is not None
+                and not z_float[16] > self.best_point[16]):
             return
-        worst = max(0.0, *_row_excess(self._values).values())
+        worst = self._excess(z_float, 17)
         if worst <= self.keep_tolerance:
             self.best_point, self.best_excess = np.array(z_float), worst
             if z_float[16] >= self.keep_stop_margin:
@@ -1166,13 +1173,7 @@ class _Evaluator:
                 raise _EarlyStop(self.stop_reason)
 
     def _check_stop(self, z_float: np.ndarray) -> None:
-        cfg = self.problem.config
-        if z_float.shape[0] != 16 or not z_float[15] <= cfg.limit_scale:
-            return
-        times = z_float[:3]
-        if np.any(times < cfg.min_phase_time) or np.any(times > cfg.max_phase_time):
-            return
-        worst = max(0.0, *_row_excess(self._values).values())
+        worst = self._excess(z_float, 16)
         if worst <= self.stop_tolerance:
             self.stop_point = np.array(z_float)
             self.stop_reason = f"rows within {worst:.1e} of their bounds at s = {z_float[15]:.3f}"
