@@ -100,6 +100,71 @@ def test_correction_moves_the_hand_toward_the_plan_and_is_saturated_at_table_4_1
     assert cosine == pytest.approx(1.0, abs=1e-6), cosine
 
 
+@pytest.mark.parametrize("path", ["active set", "lsq_linear fallback"])
+def test_task_saturation_is_the_weighted_least_squares_optimum_inside_the_limits(
+        path, monkeypatch):
+    """feedback.saturation: task. Checked by the optimum's own conditions (KKT), not by
+    the solver that made it: at the returned u the gradient of |W^1/2 J (u - u_req)|^2
+    vanishes on the joints strictly inside their bounds and points out of the box on
+    those at a bound; the result is never farther from the request than the common
+    scale's, and a request inside the limits is returned unchanged and not counted.
+    Both solvers: the plain-float active-set steps and scipy's fallback."""
+    import hardware_sim.pinch.slide_feedback as feedback
+    from hardware_sim.pinch.slide_feedback import _bounds, _saturated, _saturated_task
+
+    if path != "active set":
+        monkeypatch.setattr(feedback, "_active_set_guess", lambda *args: None)
+    rng = np.random.default_rng(3)
+    arm = exact_arm3r()
+    limits = ArmLimits()
+    lists = tuple(np.asarray(v, float).tolist() for v in (
+        limits.acceleration_min, limits.acceleration_max, limits.velocity_min,
+        limits.velocity_max))
+    weights = (1.0, 1.0, 0.12 ** 2)
+    better = 0
+    for _ in range(200):
+        q = Q146 + rng.normal(scale=0.3, size=3)
+        jac = arm.jacobian(q)
+        a_ref = (rng.uniform(-0.95, 0.95, 3) * limits.acceleration_max).tolist()
+        v_ref = (rng.uniform(-0.9, 0.9, 3) * limits.velocity_max).tolist()
+        dqd = [0.0, 0.0, 0.0]
+        u_req = (rng.normal(size=3) * np.array([20.0, 80.0, 150.0])
+                 * rng.choice([1.0, 10.0])).tolist()
+        x = np.zeros(STATE_SIZE)
+        u = np.array(_saturated_task(u_req, a_ref, v_ref, dqd, PERIOD, lists, x,
+                                     jac.tolist(), weights))
+        lows, highs = (np.array(b) for b in _bounds(a_ref, v_ref, dqd, PERIOD, lists))
+        assert np.all(u >= lows - 1e-9) and np.all(u <= highs + 1e-9)
+        h = jac.T @ np.diag(weights) @ jac
+        grad = h @ (u - np.array(u_req))
+        scale_g = np.abs(h).max() * (1.0 + np.abs(u_req).max())
+        for j in range(3):
+            if lows[j] + 1e-9 < u[j] < highs[j] - 1e-9:
+                assert abs(grad[j]) <= 1e-7 * scale_g, (j, grad, u, lows, highs)
+            elif abs(u[j] - lows[j]) <= 1e-9:
+                assert grad[j] >= -1e-7 * scale_g, (j, grad)
+            else:
+                assert grad[j] <= 1e-7 * scale_g, (j, grad)
+        inside = bool(np.all(np.array(u_req) >= lows) and np.all(np.array(u_req) <= highs))
+        assert x[FEEDBACK_STATE["ticks_saturated"]] == (0 if inside else 1)
+        if inside:
+            np.testing.assert_array_equal(u, u_req)
+        scaled = np.array(_saturated(u_req, a_ref, v_ref, dqd, PERIOD, lists, np.zeros(
+            STATE_SIZE)))
+        cost = float((u - u_req) @ h @ (u - u_req))
+        cost_scaled = float((scaled - u_req) @ h @ (scaled - u_req))
+        assert cost <= cost_scaled * (1 + 1e-9) + 1e-12
+        better += cost < 0.99 * cost_scaled
+    assert better > 50, f"the task saturation beat the common scale in only {better} of 200"
+
+
+def test_saturation_refuses_an_unknown_mode():
+    with pytest.raises(ValueError, match="feedback.saturation = 'clip' breaks"):
+        SlideFeedbackConfig(saturation="clip").validate("feedback")
+    with pytest.raises(ValueError, match="feedback.saturation_length"):
+        SlideFeedbackConfig(saturation_length=0.0).validate("feedback")
+
+
 @pytest.mark.parametrize("use_raw_vision", [True, False])
 def test_stale_estimate_falls_back_to_the_open_loop_plan(use_raw_vision):
     system, arm = _system(use_raw_vision=use_raw_vision)

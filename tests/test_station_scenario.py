@@ -115,6 +115,15 @@ def test_planning_section_chooses_the_planner_evaluator():
         load_scenario(scenario_text="{planning: {evaluator: numba}}")
 
 
+def test_planning_section_sets_the_plans_share_of_the_rate_limits():
+    config = load_scenario(scenario_text="{planning: {limit_scale: 0.7}}").planning.planner_config()
+    assert config.limit_scale == 0.7 and config.evaluator == "dual"
+    with pytest.raises(ValueError, match=r"planning.limit_scale = 1.2"):
+        load_scenario(scenario_text="{planning: {limit_scale: 1.2}}")
+    with pytest.raises(ValueError, match=r"feedback.saturation = 'clip' breaks"):
+        load_scenario(scenario_text="{feedback: {saturation: clip}}")
+
+
 def test_the_scenario_evaluator_reaches_the_station_planner(monkeypatch):
     # run_regrasp hands the scenario's planner configuration to the iterative loop
     # (the loop itself stubbed: this checks the wiring, not a regrasp).

@@ -295,6 +295,15 @@ class SlideFeedbackConfig:
     lqr_effort: float = 1.0
     lqr_terminal_weight: float = 20.0
     lqr_speed_floor: float = 0.1
+    # How a correction beyond a rate limit is saturated: "scale" (the whole correction
+    # scaled down, its joint-space direction kept) or "task" (the joints' correction
+    # within the limits whose hand acceleration is closest to the requested one,
+    # weights 1, 1, saturation_length^2 on x, y, theta; joint 1 at its limit no longer
+    # stops joints 4 and 6) [-].
+    saturation: str = "scale"
+    # The length that weighs the hand's angular acceleration against its linear one in
+    # "task" saturation [m].
+    saturation_length: float = 0.12
 
     def validate(self, path: str) -> None:
         for name in ("natural_frequency", "damping_ratio", "derivative_time_constant",
@@ -305,9 +314,12 @@ class SlideFeedbackConfig:
             raise ValueError(f"{path}.vision_stamp = {self.vision_stamp!r} breaks 'one of "
                              "arrival, frame_counter'")
         check_positive(f"{path}.vision_frame_rate", self.vision_frame_rate)
+        if self.saturation not in ("scale", "task"):
+            raise ValueError(f"{path}.saturation = {self.saturation!r} breaks 'one of "
+                             "scale, task'")
         if self.law not in ("pd", "tvlqr"):
             raise ValueError(f"{path}.law = {self.law!r} breaks 'one of pd, tvlqr'")
-        for name in ("lqr_error_scale", "lqr_effort", "lqr_speed_floor"):
+        for name in ("lqr_error_scale", "lqr_effort", "lqr_speed_floor", "saturation_length"):
             check_positive(f"{path}.{name}", getattr(self, name))
         check_positive(f"{path}.lqr_terminal_weight", self.lqr_terminal_weight, allow_zero=True)
         check_positive(f"{path}.stop_time", self.stop_time, allow_zero=True)
@@ -324,8 +336,14 @@ class PlanningConfig:
     # The program rows' evaluation: "dual" (default) or "jax" (compiled; ~1.7x faster per
     # plan after the first plan of a process, which pays ~4-5 s; see PlannerConfig).
     evaluator: str = "dual"
+    # The share of the Table 4.1 rate limits the plans may use (PlannerConfig.limit_scale;
+    # None: the planner's default, 0.9). Lower leaves the slide feedback rate headroom
+    # (README, issue 14: 0.7 with the TVLQR and task saturation) [-].
+    limit_scale: float | None = None
 
     def validate(self, path: str) -> None:
+        if self.limit_scale is not None:
+            check_in_range(f"{path}.limit_scale", self.limit_scale, 0.1, 1.0)
         if self.evaluator not in ("dual", "jax"):
             raise ValueError(f"{path}.evaluator = {self.evaluator!r} breaks 'one of dual, jax'")
         if self.evaluator == "jax":
@@ -337,11 +355,14 @@ class PlanningConfig:
 
     def planner_config(self):
         """The PlannerConfig these choices give (None for the planner's default)."""
-        if self.evaluator == "dual":
+        if self.evaluator == "dual" and self.limit_scale is None:
             return None
         from planning.pinch.regrasp_program import PlannerConfig
 
-        return PlannerConfig(evaluator=self.evaluator)
+        fields = {"evaluator": self.evaluator}
+        if self.limit_scale is not None:
+            fields["limit_scale"] = float(self.limit_scale)
+        return PlannerConfig(**fields)
 
 
 @dataclasses.dataclass

@@ -39,7 +39,12 @@ return, +13.5 deg without; no case of six got worse by more than 0.1 mm / 0.1 de
 hand correction keeps its task-space direction) until the *total* joint acceleration
 (plan + correction) is within the Table 4.1 limits and the total velocity at the next
 tick within the velocity limits; when the plan alone is beyond a limit the offending
-joints are clipped. Every tick that scales or clips is counted.
+joints are clipped. With ``saturation: task`` the correction is instead the one within
+those per-joint bounds whose hand acceleration is nearest the requested one (a 3-joint
+bounded least squares, :func:`_saturated_task`): on the station joint 1 (12 rad/s^2,
+2 rad/s) is the joint at its limit in the first regrasps' slides (the plan already uses
+0.84-0.92 of it there), and the common scale then cut the whole correction to ~5 %.
+Every tick that scales or clips is counted.
 
 **Rate and latency.** One periodic discrete update at ``controller.period`` (500 Hz).
 At tick t_k it reads the CAF estimate (computed at t_{k-1} for t_{k-1}; Drake updates
@@ -73,6 +78,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
+from scipy.optimize import lsq_linear
 
 from drake_slide.params import ArmLimits, PinchGraspParams
 from hardware_sim.common.controller import PLANAR_JOINT_INDICES, hold_trajectory
@@ -204,19 +210,7 @@ def _saturated(u, a_ref, v_ref, dqd, dt, limits, x) -> list:
     that the total acceleration and next tick's total velocity keep the Table 4.1 limits
     (``limits`` = (a_min, a_max, v_min, v_max) as lists; u, a_ref, v_ref, dqd 3-sequences
     of floats); a changed u counts a saturated tick in x. Returns a list."""
-    a_min, a_max, v_min, v_max = limits
-    lows, highs = [], []
-    for j, (ar, vr, vd) in enumerate(zip(a_ref, v_ref, dqd)):
-        a_low, a_high = a_min[j] - ar, a_max[j] - ar
-        low = max(a_low, (v_min[j] - vr - vd) / dt)
-        high = min(a_high, (v_max[j] - vr - vd) / dt)
-        if low > high:
-            # The two limits conflict (the velocity is already beyond its limit): keep the
-            # acceleration limit and brake as hard as it allows.
-            low = min(max(low, a_low), a_high)
-            high = low
-        lows.append(low)
-        highs.append(high)
+    lows, highs = _bounds(a_ref, v_ref, dqd, dt, limits)
     # Largest scale in [0, 1] keeping low <= scale u <= high (0 is inside unless the plan
     # itself is beyond a limit, then those joints are clipped).
     scale = 1.0
@@ -230,6 +224,117 @@ def _saturated(u, a_ref, v_ref, dqd, dt, limits, x) -> list:
     if any(abs(c - ui) > 1e-12 for c, ui in zip(clipped, values)):
         x[FEEDBACK_STATE["ticks_saturated"]] += 1
     return clipped
+
+
+def _bounds(a_ref, v_ref, dqd, dt, limits) -> tuple:
+    """Per joint, the interval of correction accelerations that keeps the total
+    acceleration (plan + correction) within the Table 4.1 limits and the next tick's
+    total velocity within the velocity limits (``limits`` = (a_min, a_max, v_min, v_max));
+    where the two conflict (the velocity already beyond its limit), the acceleration
+    limit's end that brakes hardest. Two lists of floats."""
+    a_min, a_max, v_min, v_max = limits
+    lows, highs = [], []
+    for j, (ar, vr, vd) in enumerate(zip(a_ref, v_ref, dqd)):
+        a_low, a_high = a_min[j] - ar, a_max[j] - ar
+        low = max(a_low, (v_min[j] - vr - vd) / dt)
+        high = min(a_high, (v_max[j] - vr - vd) / dt)
+        if low > high:
+            low = min(max(low, a_low), a_high)
+            high = low
+        lows.append(low)
+        highs.append(high)
+    return lows, highs
+
+
+def _saturated_task(u, a_ref, v_ref, dqd, dt, limits, x, jac, weights) -> list:
+    """The joint correction within the per-joint bounds of :func:`_bounds` whose hand
+    acceleration J u is closest to the requested one J u_req in the weighted norm
+    ``weights`` (x, y, theta of the hand; world axes): the box-constrained least squares
+    min |W^1/2 J (u - u_req)|^2. Solved by a few active-set steps in plain floats
+    (:func:`_active_set_guess`, 13 us a call, exact at its stop by the optimality
+    conditions), with scipy's ``lsq_linear`` (method "bvls", 74 us a call measured on the
+    same problem, too slow to be the 500 Hz tick's default path) as the fallback when
+    those steps do not settle. Unlike
+    :func:`_saturated`'s common scale, a joint at its limit (on the station: joint 1,
+    12 rad/s^2 and 2 rad/s, already at 0.84-0.92 of them in the plans' slides) no longer
+    stops the other two from correcting what they can. A changed u counts a saturated
+    tick in x. Returns a list."""
+    lows, highs = _bounds(a_ref, v_ref, dqd, dt, limits)
+    values = [float(v) for v in u]
+    if all(lo <= ui <= hi for ui, lo, hi in zip(values, lows, highs)):
+        return values
+    x[FEEDBACK_STATE["ticks_saturated"]] += 1
+    quick = _active_set_guess(values, lows, highs, jac, weights)
+    if quick is not None:
+        return quick
+    a = np.sqrt(np.asarray(weights, float))[:, None] * np.asarray(jac, float)
+    # bvls needs low < high: a joint pinned at one value (conflicting limits) is fixed.
+    pinned = [lo == hi for lo, hi in zip(lows, highs)]
+    free = [j for j in range(3) if not pinned[j]]
+    if not free:
+        return list(lows)
+    target = a @ np.asarray(values) - a[:, [j for j in range(3) if pinned[j]]] @ np.asarray(
+        [lows[j] for j in range(3) if pinned[j]])
+    solved = lsq_linear(a[:, free], target, bounds=([lows[j] for j in free],
+                                                    [highs[j] for j in free]),
+                        method="bvls").x
+    out = list(lows)
+    for j, v in zip(free, solved.tolist()):
+        out[j] = min(max(v, lows[j]), highs[j])
+    return out
+
+
+def _active_set_guess(values, lows, highs, jac, weights):
+    """The optimum of :func:`_saturated_task`'s least squares by a few active-set steps
+    in plain floats: clamp the joints beyond their bounds, solve for the others; clamp a
+    free joint the solve pushes out, release the clamped joint whose gradient points into
+    the box most; stop when the optimality conditions hold (every free joint inside,
+    every clamped joint's gradient pointing out). None after 8 steps without that (then
+    ``lsq_linear`` solves it). Bench: ``slide_feedback.tick_tvlqr_task``."""
+    w = weights
+    h = [[sum(jac[r][i] * w[r] * jac[r][j] for r in range(3)) for j in range(3)]
+         for i in range(3)]
+    clamp = [lo if v < lo else (hi if v > hi else None)
+             for v, lo, hi in zip(values, lows, highs)]
+    for _ in range(8):
+        free = [j for j in range(3) if clamp[j] is None]
+        d = [0.0 if clamp[j] is None else clamp[j] - values[j] for j in range(3)]
+        # Free joints: H_FF d_F = -H_FC d_C.
+        if len(free) == 1:
+            i = free[0]
+            if h[i][i] <= 0.0:
+                return None
+            d[i] = -sum(h[i][j] * d[j] for j in range(3) if j != i) / h[i][i]
+        elif len(free) == 2:
+            i, k = free
+            c = 3 - i - k
+            r0, r1 = -h[i][c] * d[c], -h[k][c] * d[c]
+            det = h[i][i] * h[k][k] - h[i][k] * h[k][i]
+            if det <= 0.0:
+                return None
+            d[i] = (r0 * h[k][k] - h[i][k] * r1) / det
+            d[k] = (h[i][i] * r1 - h[k][i] * r0) / det
+        elif len(free) == 3:
+            return None  # nothing clamped: the request was inside (handled by the caller)
+        u = [values[j] + d[j] for j in range(3)]
+        out = [j for j in free if not lows[j] <= u[j] <= highs[j]]
+        if out:
+            for j in out:
+                clamp[j] = lows[j] if u[j] < lows[j] else highs[j]
+            continue
+        # Optimality of the clamped joints: the gradient H d points out of the box.
+        worst, release = 1e-12, None
+        for j in range(3):
+            if clamp[j] is None or lows[j] == highs[j]:
+                continue
+            g = sum(h[j][k] * d[k] for k in range(3)) / (1.0 + abs(h[j][j]))
+            inward = -g if clamp[j] == lows[j] else g
+            if inward > worst:
+                worst, release = inward, j
+        if release is None:
+            return u
+        clamp[release] = None
+    return None
 
 
 def _arm_constants(arm: Arm3R) -> tuple:
@@ -289,6 +394,7 @@ class SlideFeedback(LeafSystem):
         lim = self.limits
         self._limit_lists = tuple(np.asarray(v, float).tolist() for v in (
             lim.acceleration_min, lim.acceleration_max, lim.velocity_min, lim.velocity_max))
+        self._task_weights = (1.0, 1.0, config.saturation_length ** 2)
         self._kp = config.natural_frequency ** 2
         self._kd = 2.0 * config.damping_ratio * config.natural_frequency
         self._alpha = self.period / (config.derivative_time_constant + self.period)
@@ -691,7 +797,11 @@ class SlideFeedback(LeafSystem):
             a_ref, v_ref = [a7[j0], a7[j1], a7[j2]], [v7[j0], v7[j1], v7[j2]]
         else:
             a_ref = v_ref = [0.0, 0.0, 0.0]
-        u = _saturated(u, a_ref, v_ref, dqd, dt, self._limit_lists, x)
+        if cfg.saturation == "task":
+            u = _saturated_task(u, a_ref, v_ref, dqd, dt, self._limit_lists, x, jac,
+                                self._task_weights)
+        else:
+            u = _saturated(u, a_ref, v_ref, dqd, dt, self._limit_lists, x)
         if self._lqr is not None:
             # The hand acceleration correction in force (the estimator's prediction input).
             x[S["kf_u"]] = [a + b for a, b in zip(_mv(jac, u), _mv(jac_dot, dqd))]

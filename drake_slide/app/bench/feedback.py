@@ -23,7 +23,7 @@ import numpy as np
 from drake_slide.app.bench import harness as bench
 
 
-def _feedback_system(law: str = "pd"):
+def _feedback_system(law: str = "pd", saturation: str = "scale"):
     from hardware_sim.common.controller import PLANAR_JOINT_INDICES, hold_trajectory
     from hardware_sim.common.models import planar_wam_positions
     from hardware_sim.common.vision import ESTIMATE_LAYOUT, ESTIMATE_SIZE
@@ -35,7 +35,8 @@ def _feedback_system(law: str = "pd"):
     arm = exact_arm3r()
     q146 = np.array([0.3, 1.6, -0.4])
     q0 = planar_wam_positions(q146)
-    system = SlideFeedback(arm=arm, config=SlideFeedbackConfig(enabled=True, law=law),
+    system = SlideFeedback(arm=arm, config=SlideFeedbackConfig(enabled=True, law=law,
+                                                                saturation=saturation),
                            period=0.002, q0=q0)
     if law == "tvlqr":
         # The gains need a real slide: the thesis plan's (its measurement is synthetic).
@@ -82,11 +83,20 @@ def bench_slide_feedback_tick_tvlqr(quick: bool) -> bench.BenchResult:
     return _tick_bench("slide_feedback.tick_tvlqr", "tvlqr", quick)
 
 
-def _tick_bench(name: str, law: str, quick: bool) -> bench.BenchResult:
+@bench.register("slide_feedback.tick_tvlqr_task",
+                "the tvlqr tick with feedback.saturation task (a bounded least squares when "
+                "a limit binds)")
+def bench_slide_feedback_tick_tvlqr_task(quick: bool) -> bench.BenchResult:
+    return _tick_bench("slide_feedback.tick_tvlqr_task", "tvlqr", quick, saturation="task")
+
+
+def _tick_bench(name: str, law: str, quick: bool, saturation: str = "scale"
+                ) -> bench.BenchResult:
     from drake_slide.caf import ConstantAccelerationFilter
     from hardware_sim.common.vision import ESTIMATE_LAYOUT
+    from hardware_sim.pinch.slide_feedback import FEEDBACK_STATE
 
-    system, context, port, estimate, wam, (t_low, t_high) = _feedback_system(law)
+    system, context, port, estimate, wam, (t_low, t_high) = _feedback_system(law, saturation)
     clock = [t_low]
 
     def ours():
@@ -119,8 +129,8 @@ def _tick_bench(name: str, law: str, quick: bool) -> bench.BenchResult:
     repeats, calls = (3, 200) if quick else (7, 1000)
     result = bench.compare(
         name=name,
-        description=f"one 500 Hz tick of the slide feedback (law {law}), closed loop while "
-                    "sliding (issue 14)",
+        description=f"one 500 Hz tick of the slide feedback (law {law}, saturation "
+                    f"{saturation}), closed loop while sliding (issue 14)",
         run=ours,
         baseline=baseline,
         baseline_name="CAF per-tick work for one body (add a sample, refit, predict)",
@@ -133,6 +143,9 @@ def _tick_bench(name: str, law: str, quick: bool) -> bench.BenchResult:
     # The law alone: one tick's step repeated from the state before it, so that every call
     # sees a new sample (the estimator's and the fit's updates run, as in the tick).
     x = context.get_discrete_state(0).CopyToVector()
+    active = x[FEEDBACK_STATE["ticks_active"]]
+    result.extra["ticks whose correction a rate limit saturated"] = (
+        f"{int(x[FEEDBACK_STATE['ticks_saturated']])} of {int(active)}")
     ours()
     law = [bench.time_calls(lambda: system.step(clock[0], x, wam, estimate), calls) * 1e6
            for _ in range(repeats)]

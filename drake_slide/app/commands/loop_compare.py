@@ -14,8 +14,11 @@ The full grid (5 frictions x 10 starts x 4 modes) is ~200 station runs; the defa
 are a reduced grid. Iteration 0 of "estimate" equals "open" and of "both" equals
 "feedback" (same plan, same seeds), so ``--loops estimate,both`` gives all four first
 regrasps. ``--feedback-law tvlqr`` runs the feedback loops with the time-varying LQR
-(:mod:`hardware_sim.pinch.slide_lqr`) instead of the PD. Exit code 0 when every case
-completed, 1 otherwise, 2 for bad input.
+(:mod:`hardware_sim.pinch.slide_lqr`) instead of the PD; ``--saturation task`` keeps a
+correction within the rate limits by the joints' nearest hand acceleration instead of
+one common scale (``feedback.saturation``); ``--plan-limit-scale`` plans with a smaller
+share of the rate limits (``planning.limit_scale``), leaving the feedback headroom. Exit
+code 0 when every case completed, 1 otherwise, 2 for bad input.
 """
 
 from __future__ import annotations
@@ -54,6 +57,13 @@ def add_arguments(parser) -> None:
     parser.add_argument("--feedback-law", default="pd", choices=("pd", "tvlqr"),
                         help="slide feedback law of the feedback loops (feedback.law; "
                              "default pd)")
+    parser.add_argument("--saturation", default="scale", choices=("scale", "task"),
+                        help="how the feedback's correction is kept within the rate limits "
+                             "(feedback.saturation: scale = one common factor, task = the "
+                             "joints' nearest hand acceleration; default scale)")
+    parser.add_argument("--plan-limit-scale", type=float, default=None, metavar="S",
+                        help="share of the Table 4.1 rate limits the plans may use "
+                             "(planning.limit_scale, 0.1-1; default the planner's 0.9)")
     parser.add_argument("--out", default="out/loop_compare", metavar="DIR",
                         help="output folder (default out/loop_compare)")
 
@@ -93,6 +103,9 @@ def run(args) -> int:
                          f"{MAX_CASES}'")
     if not (math.isfinite(args.figure_friction) and 0 < args.figure_friction <= 5):
         raise ValueError(f"--figure-friction = {args.figure_friction} breaks '0 < mu <= 5'")
+    scale = args.plan_limit_scale
+    if scale is not None and not (math.isfinite(scale) and 0.1 <= scale <= 1.0):
+        raise ValueError(f"--plan-limit-scale = {scale} breaks '0.1 <= S <= 1'")
     with OutputSet(args.out, command="loop-compare") as out:  # checked before any work
         code, table, files, wall = _run(args, out, frictions, loops)
     print(table)
@@ -115,7 +128,8 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
     results = compare_loops(frictions, loops, _starts(args.starts, args.seed), seed=args.seed,
                             iterations=args.iterations, workers=args.workers,
                             progress=progress, save_dir=str(out.path("cases")),
-                            feedback_law=args.feedback_law)
+                            feedback_law=args.feedback_law, saturation=args.saturation,
+                            plan_limit_scale=args.plan_limit_scale)
     wall = time.perf_counter() - start
     files = ["summary.json"]
     traces = {}

@@ -149,9 +149,12 @@ OneOfEverything:
     lqr_effort: 0.5
     lqr_terminal_weight: 10.0
     lqr_speed_floor: 0.05
+    saturation: task
+    saturation_length: 0.08
   visualization:
     meshcat: false
     replay_html: ""
     publish_period: 0.05
   planning:
     evaluator: jax
+    limit_scale: 0.8
