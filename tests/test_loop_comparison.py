@@ -44,6 +44,8 @@ def test_two_workers_run_the_open_and_feedback_first_regrasps_in_case_order():
     (["--iterations", "0"], "--iterations = 0"),
     (["--plan-limit-scale", "1.5"], "--plan-limit-scale = 1.5 breaks '0.1 <= S <= 1'"),
     (["--plan-limit-scale", "nan"], "--plan-limit-scale = nan"),
+    (["--plan-friction", "0"], "--plan-friction = 0.0 breaks '0 < mu <= 5'"),
+    (["--stick-margin", "0.95"], "--stick-margin = 0.95 breaks '0 <= M <= 0.9'"),
 ])
 def test_bad_input_is_refused_before_any_case_runs(argv, message, tmp_path, capsys):
     code = main(["loop-compare", "--out", str(tmp_path / "lc"), *argv])

@@ -118,6 +118,14 @@ def test_planning_section_chooses_the_planner_evaluator():
 def test_planning_section_sets_the_plans_share_of_the_rate_limits():
     config = load_scenario(scenario_text="{planning: {limit_scale: 0.7}}").planning.planner_config()
     assert config.limit_scale == 0.7 and config.evaluator == "dual"
+    scenario = load_scenario(scenario_text="{planning: {mu: 0.2, stick_margin: 0.35}}")
+    assert scenario.planning.planner_config().stick_margin == 0.35
+    assert scenario.planning.planner_params().mu == 0.2
+    assert load_scenario().planning.planner_params() is None  # the prior, 0.16
+    for text, name in (("{planning: {mu: 0.0}}", "planning.mu"),
+                       ("{planning: {stick_margin: 0.95}}", "planning.stick_margin")):
+        with pytest.raises(ValueError, match=name.replace(".", r"\.")):
+            load_scenario(scenario_text=text)
     with pytest.raises(ValueError, match=r"planning.limit_scale = 1.2"):
         load_scenario(scenario_text="{planning: {limit_scale: 1.2}}")
     with pytest.raises(ValueError, match=r"feedback.saturation = 'clip' breaks"):
@@ -140,3 +148,11 @@ def test_the_scenario_evaluator_reaches_the_station_planner(monkeypatch):
     with pytest.raises(RuntimeError, match="stop here"):
         regrasp.run_regrasp(scenario=scenario, iterations=1)
     assert seen["config"].evaluator == "jax"
+    assert "params" not in seen  # the default prior
+    seen.clear()
+    scenario = load_scenario(scenario_text="{planning: {mu: 0.2, stick_margin: 0.35, "
+                                           "limit_scale: 0.7}}")
+    with pytest.raises(RuntimeError, match="stop here"):
+        regrasp.run_regrasp(scenario=scenario, iterations=1)
+    assert seen["params"].mu == 0.2
+    assert (seen["config"].stick_margin, seen["config"].limit_scale) == (0.35, 0.7)

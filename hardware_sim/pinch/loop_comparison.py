@@ -54,7 +54,8 @@ def _trace(record, step: float = 0.005) -> dict | None:
 def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int = 2,
              fast_approach: bool = True, label: str = "", save_dir: str | None = None,
              feedback_law: str = "pd", saturation: str = "scale",
-             plan_limit_scale: float | None = None) -> dict:
+             plan_limit_scale: float | None = None, plan_mu: float | None = None,
+             stick_margin: float | None = None) -> dict:
     """One loop run on a fresh station (see the module notes); never raises for a failed
     experiment or a refused plan (``completed`` False and ``failure``). With ``save_dir``
     the case is written there at once (``<friction>_<loop>_<label>.json``) with the first
@@ -62,7 +63,9 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     long grid keeps what finished and the friction can be estimated offline.
     ``feedback_law`` is the slide feedback's law (``feedback.law``: "pd" or "tvlqr"),
     ``saturation`` its ``feedback.saturation`` ("scale" or "task"), ``plan_limit_scale``
-    the plans' share of the rate limits (``planning.limit_scale``; None: the planner's)."""
+    the plans' share of the rate limits (``planning.limit_scale``; None: the planner's),
+    ``plan_mu`` and ``stick_margin`` the planner's friction prior and sticking margin
+    (``planning.mu``, ``planning.stick_margin``; None: 0.16 and 0.15)."""
     from hardware_sim.pinch.regrasp import run_regrasp, summarise
     from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
 
@@ -75,6 +78,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     scenario.feedback.saturation = saturation
     scenario.feedback.validate("feedback")
     scenario.planning.limit_scale = plan_limit_scale
+    scenario.planning.mu = plan_mu
+    scenario.planning.stick_margin = stick_margin
     scenario.planning.validate("planning")
     scenario.initial.grasp = GraspPlacement(x=float(r_init[0]), y=float(r_init[1]),
                                             theta_deg=math.degrees(r_init[2]))
@@ -87,8 +92,10 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
         out["feedback_law"] = feedback_law
     if saturation != "scale":
         out["feedback_saturation"] = saturation
-    if plan_limit_scale is not None:
-        out["plan_limit_scale"] = float(plan_limit_scale)
+    for name, value in (("plan_limit_scale", plan_limit_scale), ("plan_mu", plan_mu),
+                        ("stick_margin", stick_margin)):
+        if value is not None:
+            out[name] = float(value)
     try:
         run = run_regrasp(scenario=scenario, iterations=iterations, loop=loop)
     except ValueError as error:
@@ -146,7 +153,8 @@ def _save(folder: Path, case: dict, first) -> None:
 def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 2,
                   workers: int = 2, fast_approach: bool = True, progress=None,
                   save_dir: str | None = None, feedback_law: str = "pd",
-                  saturation: str = "scale", plan_limit_scale: float | None = None
+                  saturation: str = "scale", plan_limit_scale: float | None = None,
+                  plan_mu: float | None = None, stick_margin: float | None = None
                   ) -> list[dict]:
     """Every (friction, loop, start) case; ``starts`` is a list of (label, r_init).
     Cases run on the local engine of :mod:`hardware_sim.common.engine` with ``workers``
@@ -154,11 +162,13 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
     inputs and returned as a failed case, the others complete. ``feedback_law`` is the
     feedback loops' ``feedback.law`` ("pd" or "tvlqr") and ``saturation`` their
     ``feedback.saturation`` ("scale" or "task"), ``plan_limit_scale`` the plans'
-    ``planning.limit_scale`` (None: the planner's 0.9), all checked first."""
+    ``planning.limit_scale`` (None: the planner's 0.9), ``plan_mu`` / ``stick_margin`` its
+    ``planning.mu`` / ``planning.stick_margin``, all checked first."""
     from hardware_sim.pinch.scenario import PlanningConfig, SlideFeedbackConfig
 
     SlideFeedbackConfig(law=feedback_law, saturation=saturation).validate("feedback")
-    PlanningConfig(limit_scale=plan_limit_scale).validate("planning")
+    PlanningConfig(limit_scale=plan_limit_scale, mu=plan_mu,
+                   stick_margin=stick_margin).validate("planning")
     from hardware_sim.common.engine import Engine, Task, run_tasks
     from hardware_sim.pinch.regrasp import LOOP_MODES
 
@@ -176,7 +186,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                   dict(friction=mu, loop=loop, r_init=np.asarray(r, float).tolist(), seed=s,
                        label=label, iterations=iterations, fast_approach=fast_approach,
                        save_dir=save_dir, feedback_law=feedback_law,
-                       saturation=saturation, plan_limit_scale=plan_limit_scale))
+                       saturation=saturation, plan_limit_scale=plan_limit_scale,
+                       plan_mu=plan_mu, stick_margin=stick_margin))
              for i, (mu, loop, label, r, s) in enumerate(cases)]
 
     def failed(task, error):

@@ -222,6 +222,9 @@ def run_regrasp(*, scenario: Scenario, iterations: int = 3, r_goal=THESIS_GOAL,
     config = scenario.planning.planner_config()
     if config is not None:
         planner_kwargs.setdefault("config", config)
+    params = scenario.planning.planner_params()
+    if params is not None:
+        planner_kwargs.setdefault("params", params)
     report = iterate_regrasp(executor, r_goal, iterations=iterations, planner=planner,
                              planner_kwargs=planner_kwargs, progress=after,
                              estimator=estimator)
@@ -289,7 +292,8 @@ def summarise(run: RegraspRun) -> dict:
                            float(scenario.initial.grasp.theta_deg)],
         "r_goal_m_m_deg": [float(goal[0]), float(goal[1]), float(math.degrees(goal[2]))],
         "friction": {"simulated_true": float(scenario.contact.friction),
-                     "planner": _planner_mu()},
+                     "planner": (_planner_mu() if scenario.planning.mu is None
+                                 else float(scenario.planning.mu))},
         "planner": {"elbow_bands_tried_rad": list(run.planner.bands),
                     "elbow_band_used_rad": list(run.planner.used),
                     "link_lengths_m": [float(v) for v in station_arm().link_lengths],

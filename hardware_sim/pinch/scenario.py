@@ -340,10 +340,19 @@ class PlanningConfig:
     # None: the planner's default, 0.9). Lower leaves the slide feedback rate headroom
     # (README, issue 14: 0.7 with the TVLQR and task saturation) [-].
     limit_scale: float | None = None
+    # The planner's friction prior (None: PinchGraspParams.mu, 0.16) and its sticking
+    # margin (PlannerConfig.stick_margin; None: 0.15): for studying which true frictions
+    # one plan covers (README, issue 14) [-].
+    mu: float | None = None
+    stick_margin: float | None = None
 
     def validate(self, path: str) -> None:
         if self.limit_scale is not None:
             check_in_range(f"{path}.limit_scale", self.limit_scale, 0.1, 1.0)
+        if self.mu is not None:
+            check_in_range(f"{path}.mu", self.mu, 0.0, MAX_FRICTION, low_open=True)
+        if self.stick_margin is not None:
+            check_in_range(f"{path}.stick_margin", self.stick_margin, 0.0, 0.9)
         if self.evaluator not in ("dual", "jax"):
             raise ValueError(f"{path}.evaluator = {self.evaluator!r} breaks 'one of dual, jax'")
         if self.evaluator == "jax":
@@ -355,14 +364,23 @@ class PlanningConfig:
 
     def planner_config(self):
         """The PlannerConfig these choices give (None for the planner's default)."""
-        if self.evaluator == "dual" and self.limit_scale is None:
+        if self.evaluator == "dual" and self.limit_scale is None and self.stick_margin is None:
             return None
         from planning.pinch.regrasp_program import PlannerConfig
 
         fields = {"evaluator": self.evaluator}
-        if self.limit_scale is not None:
-            fields["limit_scale"] = float(self.limit_scale)
+        for name in ("limit_scale", "stick_margin"):
+            if getattr(self, name) is not None:
+                fields[name] = float(getattr(self, name))
         return PlannerConfig(**fields)
+
+    def planner_params(self):
+        """The planner's PinchGraspParams (None for the default prior)."""
+        if self.mu is None:
+            return None
+        from drake_slide.params import PinchGraspParams
+
+        return PinchGraspParams(mu=float(self.mu))
 
 
 @dataclasses.dataclass

@@ -17,7 +17,10 @@ regrasps. ``--feedback-law tvlqr`` runs the feedback loops with the time-varying
 (:mod:`hardware_sim.pinch.slide_lqr`) instead of the PD; ``--saturation task`` keeps a
 correction within the rate limits by the joints' nearest hand acceleration instead of
 one common scale (``feedback.saturation``); ``--plan-limit-scale`` plans with a smaller
-share of the rate limits (``planning.limit_scale``), leaving the feedback headroom. Exit
+share of the rate limits (``planning.limit_scale``), leaving the feedback headroom;
+``--plan-friction`` and ``--stick-margin`` plan with another friction prior and sticking
+margin (``planning.mu``, ``planning.stick_margin``: which true frictions one plan
+covers). Exit
 code 0 when every case completed, 1 otherwise, 2 for bad input.
 """
 
@@ -64,6 +67,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--plan-limit-scale", type=float, default=None, metavar="S",
                         help="share of the Table 4.1 rate limits the plans may use "
                              "(planning.limit_scale, 0.1-1; default the planner's 0.9)")
+    parser.add_argument("--plan-friction", type=float, default=None, metavar="MU",
+                        help="the planner's friction prior (planning.mu; default 0.16)")
+    parser.add_argument("--stick-margin", type=float, default=None, metavar="M",
+                        help="the plans' sticking margin (planning.stick_margin, 0-0.9; "
+                             "default 0.15)")
     parser.add_argument("--out", default="out/loop_compare", metavar="DIR",
                         help="output folder (default out/loop_compare)")
 
@@ -106,6 +114,12 @@ def run(args) -> int:
     scale = args.plan_limit_scale
     if scale is not None and not (math.isfinite(scale) and 0.1 <= scale <= 1.0):
         raise ValueError(f"--plan-limit-scale = {scale} breaks '0.1 <= S <= 1'")
+    mu = args.plan_friction
+    if mu is not None and not (math.isfinite(mu) and 0 < mu <= 5):
+        raise ValueError(f"--plan-friction = {mu} breaks '0 < mu <= 5'")
+    margin = args.stick_margin
+    if margin is not None and not (math.isfinite(margin) and 0 <= margin <= 0.9):
+        raise ValueError(f"--stick-margin = {margin} breaks '0 <= M <= 0.9'")
     with OutputSet(args.out, command="loop-compare") as out:  # checked before any work
         code, table, files, wall = _run(args, out, frictions, loops)
     print(table)
@@ -129,7 +143,8 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                             iterations=args.iterations, workers=args.workers,
                             progress=progress, save_dir=str(out.path("cases")),
                             feedback_law=args.feedback_law, saturation=args.saturation,
-                            plan_limit_scale=args.plan_limit_scale)
+                            plan_limit_scale=args.plan_limit_scale,
+                            plan_mu=args.plan_friction, stick_margin=args.stick_margin)
     wall = time.perf_counter() - start
     files = ["summary.json"]
     traces = {}

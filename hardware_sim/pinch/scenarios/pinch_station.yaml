@@ -158,3 +158,5 @@ OneOfEverything:
   planning:
     evaluator: jax
     limit_scale: 0.8
+    mu: 0.17
+    stick_margin: 0.2
