@@ -364,15 +364,13 @@ class PlanningConfig:
 
     def planner_config(self):
         """The PlannerConfig these choices give (None for the planner's default)."""
-        if self.evaluator == "dual" and self.limit_scale is None and self.stick_margin is None:
+        fields = {name: float(getattr(self, name)) for name in ("limit_scale", "stick_margin")
+                  if getattr(self, name) is not None}
+        if self.evaluator == "dual" and not fields:
             return None
         from planning.pinch.regrasp_program import PlannerConfig
 
-        fields = {"evaluator": self.evaluator}
-        for name in ("limit_scale", "stick_margin"):
-            if getattr(self, name) is not None:
-                fields[name] = float(getattr(self, name))
-        return PlannerConfig(**fields)
+        return PlannerConfig(evaluator=self.evaluator, **fields)
 
     def planner_params(self):
         """The planner's PinchGraspParams (None for the default prior)."""
