@@ -98,6 +98,10 @@ def test_bad_observation_is_refused_with_the_argument_named():
         FrictionEstimatorConfig(fit_axes=(3,))
     with pytest.raises(ValueError, match="mu_bounds"):
         FrictionEstimatorConfig(mu_bounds=(0.3, 0.1))
+    with pytest.raises(ValueError, match="replay_stop_speed = 0"):
+        FrictionEstimatorConfig(replay_stop_speed=0.0)
+    with pytest.raises(ValueError, match="max_relative_step = -0.1"):
+        FrictionEstimatorConfig(max_relative_step=-0.1)
 
 
 def test_params_with_estimate_keeps_the_prior_without_an_estimate():

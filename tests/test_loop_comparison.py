@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from drake_slide.app.cli import main
-from hardware_sim.pinch.loop_comparison import compare_loops
+from hardware_sim.pinch.loop_comparison import compare_loops, run_case
 from planning.pinch.problems import THESIS_INIT
 
 
@@ -52,3 +52,18 @@ def test_bad_input_is_refused_before_any_case_runs(argv, message, tmp_path, caps
     assert code != 0
     assert message in capsys.readouterr().err
     assert not (tmp_path / "lc").exists()
+
+
+@pytest.mark.slow
+def test_the_estimate_after_one_station_regrasp_is_within_ten_percent_of_the_physics():
+    # One first regrasp on the station ("both": slide feedback, then the friction
+    # estimate of its observation), at a true friction below the planner's 0.16 that
+    # the estimator never sees. Before the replays' stop speed (25 Dec 2026) every replay
+    # of this case stopped at the evaluation budget (stiff) and the prior was kept.
+    case = run_case(0.13, "both", THESIS_INIT, seed=0, iterations=1, feedback_law="tvlqr")
+    assert case["completed"], case.get("failure")
+    estimate = case["iterations"][0]["friction_estimate"]
+    assert estimate["identifiable"], estimate["reason"]
+    assert "max_replay_evaluations" not in estimate["reason"]
+    assert abs(estimate["mu"] - 0.13) < 0.10 * 0.13, estimate
+    assert estimate["mu_used"] == estimate["mu"]

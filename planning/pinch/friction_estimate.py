@@ -17,14 +17,19 @@ motions" as future work. :func:`estimate_friction` does it for one executed regr
    (:func:`drake_slide.pinch_sim.simulate_pinch`: ellipsoidal limit surfaces Eq. 4.10 of
    both pads, App. B; sliding dynamics Eqs. 4.16-4.17; stick/slip switching) from the
    observed start with friction mu, as :mod:`hardware_sim.pinch.model_vs_physics` does
-   with the true friction.
+   with the true friction. A replayed slide counts as stopped at ``replay_stop_speed``
+   (1e-6 m/s): at the simulator's default 1e-7 the run-down of Coulomb friction to the
+   stop made most station replays stiff (millions of evaluations); 1e-6 gives the same
+   final pose to 1e-3 mm at 1/20-1/50 of the cost.
 4. **Fit.** Weighted least squares of the model's final r_f^B against the observed end
    over mu (1-D; the final pose moves monotonically with mu). Gauss-Newton with a secant
-   Jacobian: ~4-6 replays. The weights are 1 / (standard error^2 + model floor^2); the
-   floor (``model_floor``) stands for the model's own error against the physics (the
-   model-vs-physics table: 2-2.5 mm of a 17 mm slide, ~5 deg of 18 deg), which is why the
-   angle is left out of the mu fit by default (``fit_axes``): the ellipsoidal limit
-   surface's torsional term, not the friction, dominates it.
+   Jacobian and a trust region (each step at most ``max_relative_step`` of mu: the pose
+   is strongly non-linear in mu near the observed end): 2-8 replays. The weights are
+   1 / (standard error^2 + model floor^2); the floor (``model_floor``) stands for the
+   model's own error against the physics (the model-vs-physics table: 2-2.5 mm of a
+   17 mm slide, ~5 deg of 18 deg), which is why the angle is left out of the mu fit by
+   default (``fit_axes``): the ellipsoidal limit surface's torsional term, not the
+   friction, dominates it.
 5. **Uncertainty.** sigma_mu = sqrt((J^T W J)^-1), scaled up by the root of the reduced
    chi-square when the residual exceeds the noise (dof >= 1), i.e. the curvature of the
    least-squares cost at the optimum and the noise level.
@@ -140,9 +145,15 @@ class FrictionEstimatorConfig:
     # Search interval of mu [-] and the first secant step (relative).
     mu_bounds: tuple = (0.05, 0.5)
     relative_step: float = 0.05
+    # Largest Gauss-Newton step, relative to the current best mu (a trust region): the
+    # final pose is strongly non-linear in mu near where the slide reaches the observed
+    # end (0.1274 -> y +14.1 mm, 0.1309 -> -0.5 mm, 0.1325 -> -5.2 mm on one station
+    # observation), so a secant step from the prior can leap to mu_bounds, where the
+    # model loses the grasp and the replays are spent backtracking.
+    max_relative_step: float = 0.2
     # Stop when the Gauss-Newton step is below this (relative), or after max_replays.
     tolerance: float = 2e-3
-    max_replays: int = 5
+    max_replays: int = 8
     # When the model loses the grasp at the prior, mu is stepped up by this factor up to
     # this many times before giving up (these replays come on top of max_replays).
     bracket_factor: float = 1.15
@@ -166,6 +177,14 @@ class FrictionEstimatorConfig:
     # feedback) is stopped and counts as a failed replay, and the reason says so.
     # Station replays measured: 32k-158k evaluations (0.17, thesis start, both loops).
     max_replay_evaluations: int = 500000
+    # Relative speed at which a replayed slide counts as stopped [m/s]
+    # (``simulate_pinch(stop_speed=...)``; its default 1e-7 is the planner validation's).
+    # Coulomb friction is stiff as the relative speed runs down to the stop: on the saved
+    # station observations of 25 Dec (loop-compare "both", 0.13-0.21) the replays at
+    # 1e-7 needed 0.17-3+ million hand evaluations (25-65 s; most stopped at the budget)
+    # and at 1e-6 41k-67k (1-1.5 s), with the same final r_f^B to 1e-3 mm and 1e-3 deg
+    # wherever 1e-7 finished (README, issue 14: "The friction estimate's replays").
+    replay_stop_speed: float = 1e-6
     # Also fit a scale of the limit surface's moment constant c to the rotation.
     fit_torsion: bool = False
     torsion_bounds: tuple = (0.3, 3.0)
@@ -180,6 +199,8 @@ class FrictionEstimatorConfig:
             raise ValueError(f"mu_bounds = {self.mu_bounds!r} breaks '0 < low < high'")
         check_positive("relative_step", self.relative_step)
         check_positive("max_relative_sigma", self.max_relative_sigma)
+        check_positive("replay_stop_speed", self.replay_stop_speed)
+        check_positive("max_relative_step", self.max_relative_step)
         if isinstance(self.max_replay_evaluations, bool) or self.max_replay_evaluations < 1:
             raise ValueError(f"max_replay_evaluations = {self.max_replay_evaluations} breaks "
                              "'max_replay_evaluations >= 1'")
@@ -336,7 +357,7 @@ def estimate_friction(observation: SlideObservation, *, params: PinchGraspParams
         try:
             sim = simulate_pinch(budgeted(hand, config.max_replay_evaluations), r_start, p,
                                  mu=mu, settle_time=0.1, rtol=config.rtol, atol=config.atol,
-                                 onset_hold_speed=1e-4)
+                                 onset_hold_speed=1e-4, stop_speed=config.replay_stop_speed)
         except SimulationBudgetExceeded:
             stiff.append(float(mu))
             replays.append((float(mu), float(torsion), None, True))
@@ -392,7 +413,8 @@ def estimate_friction(observation: SlideObservation, *, params: PinchGraspParams
         if info <= 0 or not math.isfinite(info):
             break
         step = -float(jac @ cost_terms(f_best)) / info
-        mu_new = min(max(mu_best + step, lo), hi)
+        reach = config.max_relative_step * mu_best
+        mu_new = min(max(mu_best + min(max(step, -reach), reach), lo), hi)
         at_bound = mu_new in (lo, hi)
         if abs(mu_new - mu_best) < config.tolerance * mu_best:
             break
