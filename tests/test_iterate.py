@@ -168,3 +168,33 @@ def test_onset_hold_changes_a_sharp_onset_negligibly():
     np.testing.assert_allclose(err[2], 0.0, atol=HOLD_ATOL[1], err_msg="theta [rad]")
     with pytest.raises(ValueError, match="onset_hold_speed"):
         simulate_pinch(hand, THESIS_INIT, params, onset_hold_speed=-1.0)
+
+
+class _TighterLimitsExecutor(AnalyticExecutor):
+    """The analytic executor with the station executor's joint-limit check of the plan
+    (plan.check_joint_limits), against limits far tighter than the planner's from the
+    second plan on: that plan is refused before anything runs."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.calls = 0
+
+    def execute(self, plan):
+        from planning.pinch.plan import check_joint_limits
+
+        self.calls += 1
+        if self.calls >= 2:
+            check_joint_limits(plan, ArmLimits().scaled(0.05))
+        return super().execute(plan)
+
+
+def test_a_plan_the_executor_refuses_ends_the_loop_and_keeps_what_ran():
+    executor = _TighterLimitsExecutor(THESIS_INIT, config=AnalyticExecutorConfig(seed=0))
+    result = iterate_regrasp(executor, THESIS_GOAL, iterations=3)
+    assert result.stopped_because == "the executor refused the plan at iteration 1"
+    first, refused = result.records
+    assert first.plan_success and first.execution is not None and first.execution.success
+    assert not refused.plan_success and refused.execution is None
+    assert refused.plan is not None
+    assert refused.plan_reason.startswith("the executor refused the plan: plan.joint_q: WAM joint")
+    assert result.summary()["iterations"][1]["plan_reason"] == refused.plan_reason

@@ -300,3 +300,33 @@ def _plan_base(plan):
                 solver=plan.solver, solver_status=plan.solver_status,
                 solve_time=plan.solve_time, constraint_residuals=plan.constraint_residuals,
                 decision_variables=plan.decision_variables, slide_bulge=plan.slide_bulge)
+
+
+def test_validation_checks_the_executed_joint_trajectory_too(thesis_plan, thesis_problem):
+    # plan.joint_q is what the executor runs: a cubic Hermite through the joint positions
+    # and velocities on the 2 ms knots. Velocities off by +-0.01 rad/s at alternate knots
+    # (what interpolants of a slide on too few nodes did, 25 Dec) leave the closed-form
+    # motion within the limits but put a ripple of tens of rad/s^2 on joint_q's
+    # acceleration: the plan must fail validation, as the executor would refuse it.
+    import dataclasses
+
+    from planning.pinch.plan import check_joint_limits, hermite
+    from planning.pinch.regrasp_program import exact_joint_margins
+    from planning.pinch.validation import validate_plan
+
+    margins = exact_joint_margins(thesis_problem, thesis_plan.decision_variables)
+    assert validate_plan(thesis_plan, joint_margins=margins).valid
+    check_joint_limits(thesis_plan, thesis_plan.limits)  # the executor accepts it
+
+    traj = thesis_plan.joint_q
+    knots = np.asarray(traj.get_segment_times())
+    q = traj.vector_values(knots).T
+    qd = traj.derivative(1).vector_values(knots).T
+    qd += 0.01 * np.where(np.arange(knots.size) % 2 == 0, 1.0, -1.0)[:, None]
+    rippled = dataclasses.replace(thesis_plan, joint_q=hermite(knots, q, qd))
+    with pytest.raises(ValueError, match="the executor refuses the plan"):
+        check_joint_limits(rippled, rippled.limits)
+    check = validate_plan(rippled, joint_margins=margins)
+    assert not check.valid
+    assert any("joint_acceleration" in f and "plan.joint_q (the executed trajectory)" in f
+               for f in check.failures), check.failures

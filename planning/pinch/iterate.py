@@ -222,6 +222,13 @@ def iterate_regrasp(
             break
         try:
             result = executor.execute(plan)
+        except ValueError as error:  # the executor refused the plan before running it
+            records.append(IterationRecord(k, r_meas, r_true, False,
+                                           f"the executor refused the plan: {error}",
+                                           planning_time, plan.phase_times, None, None, None,
+                                           plan, planned_mu=planned_mu))
+            stopped = f"the executor refused the plan at iteration {k}"
+            break
         except MeasurementUnavailable as error:  # executed, but its end cannot be measured
             r_end_true = getattr(executor, "true_relative_pose", lambda: None)()
             records.append(IterationRecord(k, r_meas, r_true, True, plan.reason, planning_time,

@@ -27,6 +27,7 @@ __all__ = [
     "PlanValidation",
     "check_joint_limits",
     "hermite",
+    "joint_check_times",
     "joint_limit_margins",
     "load_plan",
     "slide_lead",
@@ -304,7 +305,7 @@ def joint_limit_margins(joint_q: PiecewisePolynomial, limits: ArmLimits, times) 
     )
     out = {}
     for kind, trajectory, low, high in kinds:
-        values = np.array([trajectory.value(t)[:, 0] for t in times]).reshape(-1, 3)
+        values = trajectory.vector_values(times).T.reshape(-1, 3)
         out[kind] = np.concatenate([values - np.asarray(low), np.asarray(high) - values], 1)
     return out
 
@@ -312,14 +313,26 @@ def joint_limit_margins(joint_q: PiecewisePolynomial, limits: ArmLimits, times) 
 _UNITS = {"joint_position": "rad", "joint_velocity": "rad/s", "joint_acceleration": "rad/s^2"}
 
 
+def joint_check_times(joint_q: PiecewisePolynomial, dt: float = 1e-3) -> np.ndarray:
+    """Where a joint trajectory's limits are checked: every ``dt``, at every knot and just
+    before it. A cubic Hermite's acceleration is linear within each segment, so its
+    extremes are at the segment ends, and the end of one segment (the left limit at the
+    next knot) is a different value from the knot's own (the next segment's start)."""
+    t0, t1 = joint_q.start_time(), joint_q.end_time()
+    knots = np.asarray(joint_q.get_segment_times(), float)
+    left = knots[1:] - 1e-9 * max(1.0, abs(t1))
+    times = np.union1d(np.union1d(np.arange(t0, t1, dt), knots), left)
+    return times[(times >= t0) & (times <= t1)]
+
+
 def check_joint_limits(plan: DynamicRegraspPlan, limits: ArmLimits, *, dt: float = 1e-3,
                        tolerance: float = 1e-9) -> None:
     """Raise ``ValueError`` when ``plan.joint_q`` breaks a position, velocity or acceleration
-    limit at some time (sampled every ``dt`` and at every knot); names joint, time, limit.
+    limit at some time (:func:`joint_check_times`: every ``dt``, at every knot and the end
+    of every segment); names joint, time, limit.
     """
     traj = plan.joint_q
-    t0, t1 = traj.start_time(), traj.end_time()
-    times = np.union1d(np.arange(t0, t1, dt), np.asarray(traj.get_segment_times()))
+    times = joint_check_times(traj, dt)
     bounds = {"joint_position": (limits.position_min, limits.position_max),
               "joint_velocity": (limits.velocity_min, limits.velocity_max),
               "joint_acceleration": (limits.acceleration_min, limits.acceleration_max)}

@@ -8,7 +8,17 @@ planning friction,
   sticks again at T1 + T2 and stays stuck;
 
 and its joint motion, evaluated in closed form on a 1 ms grid (not only at the
-optimiser's samples), respects the position, velocity and acceleration limits.
+optimiser's samples), respects the position, velocity and acceleration limits -- and so
+does the trajectory the executor runs, ``plan.joint_q`` (a cubic Hermite through the
+joint positions and velocities every 2 ms), on the grid, at its knots and at the end of
+each segment, the executor's own check (:func:`planning.pinch.plan.check_joint_limits`).
+The two differ where the sliding phase's interpolated velocities are not quite the
+derivative of its interpolated positions (a fast-turning or detoured slide on too few
+Chebyshev nodes): on the station (25 Dec) four validated second-regrasp plans and one of
+the 50 feasible-by-construction plans had a joint_q acceleration 4-52 % over the limit
+where the closed form was at 0.90 of it, and the executor refused them. Such a plan now
+fails validation, and the planner's rate repair and refinement (twice the nodes) take it
+from there.
 """
 
 from __future__ import annotations
@@ -19,7 +29,12 @@ import numpy as np
 
 from drake_slide.pinch_sim import HandMotion, simulate_pinch
 from drake_slide.units import wrap_angle
-from planning.pinch.plan import DynamicRegraspPlan, PlanValidation, joint_limit_margins
+from planning.pinch.plan import (
+    DynamicRegraspPlan,
+    PlanValidation,
+    joint_check_times,
+    joint_limit_margins,
+)
 
 __all__ = ["validate_plan", "GOAL_TOLERANCE"]
 
@@ -86,14 +101,26 @@ def validate_plan(plan: DynamicRegraspPlan, *, joint_margins=None, mu: float | N
     else:
         t = np.arange(0.0, plan.total_time, check_dt)
         raw = joint_limit_margins(plan.joint_q, plan.limits, plan.joint_q.start_time() + t)
+    sources = {kind: "" for kind in raw}
+    if joint_margins is not None:
+        # The executed trajectory too, where the executor checks it.
+        start = plan.joint_q.start_time()
+        t_exec = joint_check_times(plan.joint_q, check_dt) - start
+        executed = joint_limit_margins(plan.joint_q, plan.limits, start + t_exec)
+        for kind, values in executed.items():
+            if np.min(values) < np.min(raw[kind]):
+                raw[kind], sources[kind] = values, " in plan.joint_q (the executed trajectory)"
+        t_of = {kind: (t_exec if sources[kind] else t) for kind in raw}
+    else:
+        t_of = {kind: t for kind in raw}
     for kind, values in raw.items():
         worst = float(-np.min(values))
         margins[kind] = worst
         if worst > 0:
             idx = np.unravel_index(np.argmin(values), values.shape)
             joint = ("1", "4", "6")[idx[1] % 3]
-            failures.append(f"{kind} limit of WAM joint {joint} exceeded by {worst:.3g} at "
-                            f"t = {t[idx[0]]:.3f} s")
+            failures.append(f"{kind} limit of WAM joint {joint} exceeded by {worst:.3g}"
+                            f"{sources[kind]} at t = {t_of[kind][idx[0]]:.3f} s")
     return PlanValidation(
         valid=not failures, failures=failures, final_error=error,
         joint_limit_margin=margins, sticking_held=sticking_held,
