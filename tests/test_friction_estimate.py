@@ -54,9 +54,12 @@ def test_estimate_recovers_the_simulated_friction_from_noisy_data(true_mu):
     # 3 %: the data are the simulator's own (1 ms motion knots, replayed at 10 ms) with
     # 0.5 mm / 0.3 deg noise; the slide is ~5-15 mm.
     assert estimate.mu == pytest.approx(true_mu, rel=0.03), estimate.summary()
-    # The reported uncertainty is honest: the truth within 4 sigma.
-    assert abs(estimate.mu - true_mu) < 4 * estimate.sigma_mu + 1e-4, estimate.summary()
-    assert estimate.sigma_mu < 0.1 * true_mu, estimate.summary()
+    # The fit's own uncertainty is honest where the model is the world: the truth within
+    # 4 sigma_fit; the reported sigma_mu adds the model floor (3 % of mu) to it.
+    assert abs(estimate.mu - true_mu) < 4 * estimate.sigma_fit + 1e-4, estimate.summary()
+    assert estimate.sigma_fit < 0.1 * true_mu, estimate.summary()
+    assert estimate.sigma_mu == pytest.approx(math.hypot(estimate.sigma_fit,
+                                                         0.03 * estimate.mu))
     used = params_with_estimate(PinchGraspParams(), estimate)
     assert used.mu == estimate.mu
 
@@ -102,6 +105,8 @@ def test_bad_observation_is_refused_with_the_argument_named():
         FrictionEstimatorConfig(replay_stop_speed=0.0)
     with pytest.raises(ValueError, match="max_relative_step = -0.1"):
         FrictionEstimatorConfig(max_relative_step=-0.1)
+    with pytest.raises(ValueError, match="model_mu_floor = 1.5"):
+        FrictionEstimatorConfig(model_mu_floor=1.5)
 
 
 def test_params_with_estimate_keeps_the_prior_without_an_estimate():

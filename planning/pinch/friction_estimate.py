@@ -30,14 +30,19 @@ motions" as future work. :func:`estimate_friction` does it for one executed regr
    17 mm slide, ~5 deg of 18 deg), which is why the angle is left out of the mu fit by
    default (``fit_axes``): the ellipsoidal limit surface's torsional term, not the
    friction, dominates it.
-5. **Uncertainty.** sigma_mu = sqrt((J^T W J)^-1), scaled up by the root of the reduced
-   chi-square when the residual exceeds the noise (dof >= 1), i.e. the curvature of the
-   least-squares cost at the optimum and the noise level.
+5. **Uncertainty.** The fit's sigma_fit = sqrt((J^T W J)^-1), scaled up by the root of
+   the reduced chi-square when the residual exceeds the noise (dof >= 1), i.e. the
+   curvature of the least-squares cost at the optimum and the noise level. It is small
+   (0.1-1 % of mu: the final pose is steep in mu) and says nothing of the model's own
+   error, which moves the estimate by more (station, 50 first regrasps: -0.2 % mean at
+   0.13, -4.9 % at 0.21); so the reported sigma_mu adds ``model_mu_floor`` x mu in
+   quadrature, a 1-sigma model error measured on one station grid and checked on
+   another (README, issue 14).
 6. **Identifiability.** The estimate is *not used* (``identifiable = False``, the caller
    keeps the prior) when the observed slide is shorter than ``min_slide`` (position and
    angle), when the model sticks throughout at the prior (nothing to fit), when the
    sensitivity of the final pose to mu is too small for the noise
-   (sigma_mu / mu > ``max_relative_sigma``), or when the fit ends at a bound of
+   (sigma_fit / mu > ``max_relative_sigma``), or when the fit ends at a bound of
    ``mu_bounds``. The reason says which.
 7. **Torsion (optional).** With ``fit_torsion`` a second 1-D fit scales the moment
    constant c of the limit surface (``PinchGraspParams.moment_constant``, App. B.2.2,
@@ -160,8 +165,14 @@ class FrictionEstimatorConfig:
     bracket_steps: int = 4
     # Shortest observed slide that can determine mu: position [m] or angle [rad].
     min_slide: tuple = (1.5e-3, math.radians(1.0))
-    # An estimate with sigma_mu / mu above this is not identifiable [-].
+    # An estimate with sigma_fit / mu above this is not identifiable [-].
     max_relative_sigma: float = 0.15
+    # The model's own error in mu, relative (1 sigma), added in quadrature to the fit's
+    # sigma (module notes 5): the RMS relative error of 50 station estimates (25 Dec,
+    # loop-compare "both", 10 starts x 0.13-0.21) was 2.6 %; on 50 more (other starts,
+    # --seed 1) 2.6 % again, and with this floor the truth was within 1 / 2 sigma_mu in
+    # 78 % / 98 % of them (within 3 sigma_fit in 52 %).
+    model_mu_floor: float = 0.03
     # Windows of the measured samples for the start: [0.1, 0.85] x T1; for the end: the
     # last ``end_window`` seconds of the record after the plan's end [s].
     start_window: tuple = (0.1, 0.85)
@@ -201,6 +212,8 @@ class FrictionEstimatorConfig:
         check_positive("max_relative_sigma", self.max_relative_sigma)
         check_positive("replay_stop_speed", self.replay_stop_speed)
         check_positive("max_relative_step", self.max_relative_step)
+        if not 0.0 <= self.model_mu_floor < 1.0:
+            raise ValueError(f"model_mu_floor = {self.model_mu_floor} breaks '0 <= floor < 1'")
         if isinstance(self.max_replay_evaluations, bool) or self.max_replay_evaluations < 1:
             raise ValueError(f"max_replay_evaluations = {self.max_replay_evaluations} breaks "
                              "'max_replay_evaluations >= 1'")
@@ -240,6 +253,8 @@ class FrictionEstimate:
     sigma_torsion: float | None = None
     torsion_identifiable: bool = False
     torsion_reason: str = ""
+    # The fit's own sigma (noise and curvature), without the model floor [-].
+    sigma_fit: float = math.nan
 
     @property
     def mu_to_use(self) -> float:
@@ -257,6 +272,7 @@ class FrictionEstimate:
             "prior_mu": self.prior_mu,
             "mu": self.mu,
             "sigma_mu": self.sigma_mu,
+            "sigma_fit": self.sigma_fit,
             "mu_used": self.mu_to_use,
             "observed_slide_mm_mm_deg": md(self.r_end - self.r_start),
             "r_end_std_mm_mm_deg": md(self.r_end_std),
@@ -440,13 +456,14 @@ def estimate_friction(observation: SlideObservation, *, params: PinchGraspParams
     inflate = math.sqrt(max(1.0, chi2 / dof)) if dof >= 1 else 1.0
     sigma = inflate / math.sqrt(info) if info > 0 else math.inf
     estimate = result(True, f"fitted to the final r_f^B axes {axes} in {len(replays)} replays",
-                      mu_best, sigma, f_best)
+                      mu_best, math.hypot(sigma, config.model_mu_floor * mu_best), f_best)
+    estimate.sigma_fit = float(sigma)
     if not slid0 and sigma > config.max_relative_sigma * mu_best:
         estimate.identifiable = False
         estimate.reason = "sticking throughout at the prior; the fit is not determined"
     elif sigma > config.max_relative_sigma * mu_best:
         estimate.identifiable = False
-        estimate.reason = (f"not identifiable: sigma_mu = {sigma:.3g} is more than "
+        estimate.reason = (f"not identifiable: sigma_fit = {sigma:.3g} is more than "
                            f"{config.max_relative_sigma:g} x mu = {mu_best:.3g} (the final "
                            "pose hardly depends on mu for this slide)")
     elif at_bound and mu_best in (lo, hi):
