@@ -98,9 +98,10 @@ def validate_plan(plan: DynamicRegraspPlan, *, joint_margins=None, mu: float | N
         t = np.arange(0.0, plan.total_time, check_dt)
         t = np.unique(np.concatenate([t, [t1, t1 + t2, plan.total_time]]))
         raw = joint_margins(t)
-    else:
-        t = np.arange(0.0, plan.total_time, check_dt)
-        raw = joint_limit_margins(plan.joint_q, plan.limits, plan.joint_q.start_time() + t)
+    else:  # No closed form (e.g. a loaded plan): joint_q where the executor checks it.
+        start = plan.joint_q.start_time()
+        t = joint_check_times(plan.joint_q, check_dt) - start
+        raw = joint_limit_margins(plan.joint_q, plan.limits, start + t)
     sources = {kind: "" for kind in raw}
     if joint_margins is not None:
         # The executed trajectory too, where the executor checks it.
