@@ -92,36 +92,29 @@ def validate_plan(plan: DynamicRegraspPlan, *, joint_margins=None, mu: float | N
                 f"sliding intervals {[(round(a, 4), round(b, 4)) for a, b in slides]} extend "
                 f"past T1 + T2 = {t1 + t2:.4f} s"
             )
-    # Joint limits on a 1 ms grid from the closed-form motion.
-    margins = {}
+    # Joint limits: plan.joint_q (what the executor runs) where the executor checks it,
+    # and, when given, the closed-form motion on a 1 ms grid; per kind the worse of them.
+    start = plan.joint_q.start_time()
+    t_exec = joint_check_times(plan.joint_q, check_dt) - start
+    checks = {kind: (t_exec, values, "") for kind, values in
+              joint_limit_margins(plan.joint_q, plan.limits, start + t_exec).items()}
     if joint_margins is not None:
         t = np.arange(0.0, plan.total_time, check_dt)
         t = np.unique(np.concatenate([t, [t1, t1 + t2, plan.total_time]]))
-        raw = joint_margins(t)
-    else:  # No closed form (e.g. a loaded plan): joint_q where the executor checks it.
-        start = plan.joint_q.start_time()
-        t = joint_check_times(plan.joint_q, check_dt) - start
-        raw = joint_limit_margins(plan.joint_q, plan.limits, start + t)
-    sources = {kind: "" for kind in raw}
-    if joint_margins is not None:
-        # The executed trajectory too, where the executor checks it.
-        start = plan.joint_q.start_time()
-        t_exec = joint_check_times(plan.joint_q, check_dt) - start
-        executed = joint_limit_margins(plan.joint_q, plan.limits, start + t_exec)
-        for kind, values in executed.items():
-            if np.min(values) < np.min(raw[kind]):
-                raw[kind], sources[kind] = values, " in plan.joint_q (the executed trajectory)"
-        t_of = {kind: (t_exec if sources[kind] else t) for kind in raw}
-    else:
-        t_of = {kind: t for kind in raw}
-    for kind, values in raw.items():
+        for kind, values in joint_margins(t).items():
+            if np.min(checks[kind][1]) < np.min(values):
+                checks[kind] = (*checks[kind][:2], " in plan.joint_q (the executed trajectory)")
+            else:
+                checks[kind] = (t, values, "")
+    margins = {}
+    for kind, (times, values, source) in checks.items():
         worst = float(-np.min(values))
         margins[kind] = worst
         if worst > 0:
             idx = np.unravel_index(np.argmin(values), values.shape)
             joint = ("1", "4", "6")[idx[1] % 3]
             failures.append(f"{kind} limit of WAM joint {joint} exceeded by {worst:.3g}"
-                            f"{sources[kind]} at t = {t_of[kind][idx[0]]:.3f} s")
+                            f"{source} at t = {times[idx[0]]:.3f} s")
     return PlanValidation(
         valid=not failures, failures=failures, final_error=error,
         joint_limit_margin=margins, sticking_held=sticking_held,
