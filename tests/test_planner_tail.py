@@ -168,3 +168,28 @@ def test_the_robust_solve_can_stop_once_its_margin_is_at_the_bound():
     assert "robust solve: kEarlyStop" not in default.solver_status
     assert default.constraint_residuals["slip_margin"] == pytest.approx(cfg.max_slip_margin,
                                                                         abs=0.01)
+
+
+def test_the_refinement_stops_after_a_level_with_no_feasible_plan():
+    # The thesis plan (mu = 0.16) handed to the refinement of the same regrasp at mu =
+    # 0.3, where the slide needs far more than the arm's rates: no plan is feasible at 2x
+    # the samples, so the 4x level (started from the same coarse plan) is skipped and
+    # the failure says why; with refine_stop_unfeasible off the ladder goes on to 4x.
+    from planning.pinch.regrasp_program import _refined
+
+    plan = plan_dynamic_regrasp(THESIS_INIT, THESIS_GOAL)
+    assert plan.success
+    z = plan.decision_variables
+    params = PinchGraspParams(mu=0.3)
+    problem = RegraspProblem(THESIS_INIT, THESIS_GOAL, params=params, arm=Arm3R(),
+                             config=PlannerConfig())
+    base = dict(r_init=problem.r_init, r_goal=problem.r_goal, params=params,
+                limits=problem.arm.limits, solver="snopt", solver_status="coarse",
+                solve_time=0.0, constraint_residuals={}, decision_variables=z,
+                slide_bulge=np.zeros(2), slide_warp=0.0)
+    stats = {"stage_times": {}, "evaluations": 0}
+    out = _refined(problem, z, 0.0, 2e-3, base, plan.validation, stats)
+    assert not out.success
+    assert "refinement stopped at 2x the samples: no plan feasible there" in out.reason
+    assert "2x the samples" in out.solver_status and "4x" not in out.solver_status
+    assert not any(k.startswith("refine2_") for k in stats["stage_times"])

@@ -292,6 +292,16 @@ class PlannerConfig:
     # fails). Why 2: random problem 9 (a detoured slide) still breaks joint 1's
     # acceleration limit by 0.82 rad/s^2 between the samples at 2x, and plans valid at 4x.
     refine_levels: int = 2
+    # With refine_stop_unfeasible, the next level runs only when this one found a plan
+    # feasible at its own samples (validated, if not valid); otherwise the refinement
+    # ends there. Why: a coarse plan whose rows hold only at its samples needs more than
+    # the limits at 2x (station correction 141 of the 25 Dec loop grids: s = 0.925 at 2x,
+    # 1.63 at 4x, 0.9 allowed), and the 4x level, started from the same coarse plan, is
+    # that problem made harder: on the 376 problems of the feasible, random, replan and
+    # station sets every refined plan came from a level that followed a feasible one (or
+    # from level 1), while the five station "no"s spent 40-60 % of their refinement on a
+    # 4x level after an infeasible 2x one (README, "Planner, issue 11").
+    refine_stop_unfeasible: bool = True
     # Before that refinement, a plan whose only failures are joint velocity or
     # acceleration limits broken between the samples is re-solved by the robust solve
     # alone, from the plan, with s capped at limit_scale x s / peak (peak: the plan's
@@ -1980,6 +1990,7 @@ def _refined(problem, z, elapsed, knot_dt, base, first_validation, stats):
     config = problem.config
     status_so_far = base["solver_status"]
     start_z = z
+    stopped = ""
     for level in range(1, config.refine_levels + 1):
         factor = 2 ** level
         finer_config = dataclasses.replace(
@@ -2032,10 +2043,16 @@ def _refined(problem, z, elapsed, knot_dt, base, first_validation, stats):
             first_validation = plan.validation
             if next_z is start_z:
                 next_z = zr  # the next level starts from this level's first feasible plan
+        if next_z is start_z and config.refine_stop_unfeasible and level < config.refine_levels:
+            stopped = (f"refinement stopped at {factor}x the samples: no plan feasible there "
+                       "(the coarse plan's rows hold only at its samples)")
+            base = dict(base, solver_status=status_so_far + "; " + stopped)
+            break
         start_z = next_z
     return DynamicRegraspPlan(
         success=False,
-        reason="plan failed validation: " + "; ".join(first_validation.failures),
+        reason="plan failed validation: " + "; ".join(first_validation.failures + (
+            [stopped] if stopped else [])),
         phase_times=np.zeros(3), q_object=None, q_hand=None, r_f_B=None, joint_q=None,
         validation=first_validation, **base,
     )
