@@ -9,7 +9,8 @@ import numpy as np
 from drake_slide.params import PinchGraspParams
 from drake_slide.pinch import gamma_max
 
-__all__ = ["THESIS_GOAL", "THESIS_INIT", "random_grasp", "random_problems", "trial_initial_grasps"]
+__all__ = ["THESIS_GOAL", "THESIS_INIT", "random_grasp", "random_problems", "station_corrections",
+           "trial_initial_grasps"]
 
 # The one-shot example of Sec. 4.7.1: r_f^B [m, m, rad].
 THESIS_INIT = np.array([-0.011, -0.022, math.radians(164.0)])
@@ -67,3 +68,26 @@ def trial_initial_grasps(count: int, *, seed: int = 0, params: PinchGraspParams 
                      angle_spread_deg=angle_spread_deg, gamma_fraction=1.0)
         for _ in range(count)
     ]
+
+
+def station_corrections() -> list:
+    """The 199 corrections (median 6.2 mm and 2.9 deg) the station's iterative loop
+    planned after its first regrasp in the loop-compare grids of 25 Dec 2026
+    (``station_corrections.json`` beside this module; its ``runs`` give the commands that
+    produced them).
+
+    Each is a dict: ``r_init`` (the r_f^B the loop measured before the plan) and
+    ``r_goal`` [m, m, rad], ``mu`` (the friction the loop planned with: its estimate, or
+    the prior 0.16), ``run``, ``friction`` (the station's true friction), ``start`` and
+    ``plan`` (2 or 3: which plan of the loop). These are the problems on which the
+    planner's slow "no" was found (README, "Planner, issue 11"); unlike the
+    feasible-by-construction sets, nothing says each has a plan.
+    """
+    import json
+    from importlib import resources
+
+    doc = json.loads(resources.files("planning.pinch").joinpath(
+        "station_corrections.json").read_text())
+    goal = np.asarray(doc["goal"], float)
+    return [dict(entry, r_init=np.asarray(entry["r_init"], float), r_goal=goal.copy())
+            for entry in doc["problems"]]

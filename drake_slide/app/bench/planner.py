@@ -26,6 +26,13 @@
   (target: failures decided in <= 2 s at p95).
 * ``planner.replans``: 10 small corrections like the iterative loop's last replans
   (Sec. 4.7.2): r_init within +-1.5 mm and +-1.5 deg of the thesis goal. Target p95 <= 2 s.
+* ``planner.station_corrections``: the 199 corrections the station's loop planned after
+  its first regrasp in the 25 Dec loop-compare grids
+  (:func:`planning.pinch.problems.station_corrections`), at the friction the loop
+  planned with, each elbow band in turn as the station does; successes and failures
+  timed apart (target: a "no" within 2 s), against the same plans without the
+  refinement stop (``refine_stop_unfeasible=False``, re-planned where the stop acted).
+  ``--quick``: every 20th problem.
 
 "Planning time" is the planner's own ``plan.solve_time``: heuristic initial guess, NLP
 solves (all starts, the robust solve) and, when validation asked for it, the refined
@@ -403,4 +410,85 @@ def bench_replans(quick: bool) -> bench.BenchResult:
         description=f"plan {len(problems)} small corrections (solve_time)",
         ours=times["snopt"], theirs=times["slsqp"], repeats=1, extra=extra,
         limit=DECISION_P95_TARGET, limit_on_p95=True,
+    )
+
+
+def _station_plan(problem: dict, stopped: list | None = None, **config_fields):
+    """Plan one station correction as the station does (each elbow band of
+    STATION_ELBOW_BANDS in turn until one plans; no clearance check, which needs the
+    station's plant): (the last band's plan with the bands' summed solve_time,
+    evaluations and stage seconds, wall seconds, CPU seconds). Appends True to
+    ``stopped`` when the refinement stop acted in any band, else False."""
+    import dataclasses
+
+    from drake_slide.params import PinchGraspParams
+    from hardware_sim.pinch.regrasp import STATION_ELBOW_BANDS, station_arm
+
+    params = dataclasses.replace(PinchGraspParams(), mu=float(problem["mu"]))
+    config = PlannerConfig(**config_fields)
+    start, cpu = time.perf_counter(), time.process_time()
+    solve_time, evaluations, stages, stop = 0.0, 0, {}, False
+    for band in STATION_ELBOW_BANDS:
+        plan = plan_dynamic_regrasp(problem["r_init"], problem["r_goal"], params=params,
+                                    arm=station_arm(band), config=config)
+        stop = stop or "refinement stopped" in plan.solver_status
+        solve_time += plan.solve_time
+        evaluations += plan.evaluations
+        for k, v in plan.stage_times.items():
+            stages[k] = stages.get(k, 0.0) + v
+        if plan.success:
+            break
+    if stopped is not None:
+        stopped.append(stop)
+    plan = dataclasses.replace(plan, solve_time=solve_time)
+    plan.evaluations, plan.starts_tried, plan.stage_times = (
+        evaluations, plan.starts_tried, stages)
+    return plan, time.perf_counter() - start, time.process_time() - cpu
+
+
+@bench.register("planner.station_corrections",
+                "199 corrections the station loop planned after its first regrasp (25 Dec "
+                "grids), with the station's elbow bands; the refinement stop against none")
+def bench_station_corrections(quick: bool) -> bench.BenchResult:
+    from planning.pinch.problems import station_corrections
+
+    problems = station_corrections()
+    problems = problems[::20] if quick else problems
+    flags: list = []
+    runs = [_station_plan(p, flags) for p in problems]
+    # The refinement stop (PlannerConfig.refine_stop_unfeasible) changes nothing before
+    # it acts, so the baseline is re-planned only where it acted (in any elbow band);
+    # elsewhere it is the same plan.
+    stopped = [i for i, flag in enumerate(flags) if flag]
+    without = {i: _station_plan(problems[i], refine_stop_unfeasible=False) for i in stopped}
+    baseline = [without.get(i, run) for i, run in enumerate(runs)]
+    times = [p.solve_time for p, _, _ in runs]
+    extra = {
+        "problems": len(problems),
+        "planned (target: every 'no' within 2 s)": sum(p.success for p, _, _ in runs),
+        **_split(runs),
+        **_effort(runs),
+        "p95 solve_time [s] (all)": _p95(times),
+        "refinement stopped (index: seconds with the stop, without; planned with, without)": {
+            i: [round(runs[i][0].solve_time, 2), round(without[i][0].solve_time, 2),
+                runs[i][0].success, without[i][0].success] for i in stopped},
+        "failures without the stop: count, median / p95 solve_time [s]": [
+            sum(not p.success for p, _, _ in baseline),
+            _median([p.solve_time for p, _, _ in baseline if not p.success]),
+            _p95([p.solve_time for p, _, _ in baseline if not p.success])],
+        "failed problems (index: friction, plan, reason)": {
+            i: [problems[i]["friction"], problems[i]["plan"], p.reason[:200]]
+            for i, (p, _, _) in enumerate(runs) if not p.success},
+        "slowest five (index: solve_time [s], planned)": {
+            i: [round(runs[i][0].solve_time, 2), runs[i][0].success]
+            for i in np.argsort(times)[::-1][:5].tolist()},
+    }
+    return _result(
+        name="planner.station_corrections",
+        description=f"plan {len(problems)} station corrections (solve_time over the elbow "
+                    "bands tried)",
+        ours=times, theirs=[p.solve_time for p, _, _ in baseline], repeats=1, extra=extra,
+        limit=DECISION_P95_TARGET, limit_on_p95=True,
+        baseline_name="the same plans with refine_stop_unfeasible=False (re-planned where "
+                      "the stop acted)",
     )
