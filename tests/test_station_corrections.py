@@ -14,7 +14,8 @@ from planning.pinch.regrasp_program import PlannerConfig, RegraspProblem
 
 def test_every_station_correction_is_a_problem_the_planner_accepts():
     problems = station_corrections()
-    assert len(problems) == 199
+    assert len(problems) == 203
+    assert sum(p["fell_back"] for p in problems) == 4
     arm = station_arm()
     for p in problems:
         assert np.allclose(p["r_goal"], THESIS_GOAL)

@@ -71,15 +71,17 @@ def trial_initial_grasps(count: int, *, seed: int = 0, params: PinchGraspParams 
 
 
 def station_corrections() -> list:
-    """The 199 corrections (median 6.2 mm and 2.9 deg) the station's iterative loop
-    planned after its first regrasp in the loop-compare grids of 25 Dec 2026
+    """The 203 corrections (median 6.2 mm and 2.9 deg) the station's iterative loop
+    planned or tried after its first regrasp in the loop-compare grids of 25 Dec 2026
     (``station_corrections.json`` beside this module; its ``runs`` give the commands that
     produced them).
 
     Each is a dict: ``r_init`` (the r_f^B the loop measured before the plan) and
     ``r_goal`` [m, m, rad], ``mu`` (the friction the loop planned with: its estimate, or
-    the prior 0.16), ``run``, ``friction`` (the station's true friction), ``start`` and
-    ``plan`` (2 or 3: which plan of the loop). These are the problems on which the
+    the prior 0.16), ``run``, ``friction`` (the station's true friction), ``start``,
+    ``plan`` (2 or 3: which plan of the loop) and ``fell_back`` (True for the 4 plans the
+    loop tried at its estimate, found none and then made with the prior, which is also in
+    the set). These are the problems on which the
     planner's slow "no" was found (README, "Planner, issue 11"); unlike the
     feasible-by-construction sets, nothing says each has a plan.
     """

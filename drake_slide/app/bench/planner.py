@@ -26,8 +26,8 @@
   (target: failures decided in <= 2 s at p95).
 * ``planner.replans``: 10 small corrections like the iterative loop's last replans
   (Sec. 4.7.2): r_init within +-1.5 mm and +-1.5 deg of the thesis goal. Target p95 <= 2 s.
-* ``planner.station_corrections``: the 199 corrections the station's loop planned after
-  its first regrasp in the 25 Dec loop-compare grids
+* ``planner.station_corrections``: the 203 corrections the station's loop planned or
+  tried after its first regrasp in the 25 Dec loop-compare grids
   (:func:`planning.pinch.problems.station_corrections`), at the friction the loop
   planned with, each elbow band in turn as the station does; successes and failures
   timed apart (target: a "no" within 2 s), against the same plans without the
@@ -447,8 +447,8 @@ def _station_plan(problem: dict, stopped: list | None = None, **config_fields):
 
 
 @bench.register("planner.station_corrections",
-                "199 corrections the station loop planned after its first regrasp (25 Dec "
-                "grids), with the station's elbow bands; the refinement stop against none")
+                "203 corrections the station loop planned or tried after its first regrasp "
+                "(25 Dec grids), with the station's elbow bands; the refinement stop against none")
 def bench_station_corrections(quick: bool) -> bench.BenchResult:
     from planning.pinch.problems import station_corrections
 
