@@ -297,10 +297,10 @@ class PlannerConfig:
     # ends there. Why: a coarse plan whose rows hold only at its samples needs more than
     # the limits at 2x (station correction 141 of the 25 Dec loop grids: s = 0.925 at 2x,
     # 1.63 at 4x, 0.9 allowed), and the 4x level, started from the same coarse plan, is
-    # that problem made harder: on the 376 problems of the feasible, random, replan and
+    # that problem made harder: on the 399 problems of the feasible, random, replan and
     # station sets every refined plan came from a level that followed a feasible one (or
-    # from level 1), while the five station "no"s spent 40-60 % of their refinement on a
-    # 4x level after an infeasible 2x one (README, "Planner, issue 11").
+    # from level 1), while four of five station "no"s spent 57-86 % of their refinement in
+    # a 4x level's afresh solves after an infeasible 2x level (README, "Planner, issue 11").
     refine_stop_unfeasible: bool = True
     # Before that refinement, a plan whose only failures are joint velocity or
     # acceleration limits broken between the samples is re-solved by the robust solve
