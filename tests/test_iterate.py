@@ -198,3 +198,69 @@ def test_a_plan_the_executor_refuses_ends_the_loop_and_keeps_what_ran():
     assert refused.plan is not None
     assert refused.plan_reason.startswith("the executor refused the plan: plan.joint_q: WAM joint")
     assert result.summary()["iterations"][1]["plan_reason"] == refused.plan_reason
+
+
+def _fixed_estimate(mu):
+    """An estimator callable returning one identifiable estimate of ``mu`` (the loop's
+    fallback is under test here, not the estimator: tests/test_friction_estimate.py)."""
+    from planning.pinch.friction_estimate import FrictionEstimate
+
+    def estimator(result, plan, params):
+        z = np.zeros(3)
+        return FrictionEstimate(True, "fixed for the test", float(params.mu), mu, 0.005,
+                                z, z, z, None, None, [], 0.0)
+
+    return estimator
+
+
+def test_the_loop_records_the_estimate_it_found_no_plan_for_and_plans_with_the_prior():
+    # The planner refuses every plan at the estimate 0.17 (a tenth of the rate limits,
+    # straight path only: no plan, decided at once) and plans normally at the prior 0.16.
+    calls = []
+
+    def planner(r_init, r_goal, params):
+        calls.append(params.mu)
+        config = (PlannerConfig(limit_scale=0.1, max_detours=0, slide_warps=(), slide_leads=())
+                  if params.mu != 0.16 else PlannerConfig())
+        return plan_dynamic_regrasp(r_init, r_goal, params=params, config=config)
+
+    executor = AnalyticExecutor(THESIS_INIT, config=AnalyticExecutorConfig(seed=0))
+    report = iterate_regrasp(executor, THESIS_GOAL, iterations=2, planner=planner,
+                             planner_kwargs={"params": PinchGraspParams(mu=0.16)},
+                             estimator=_fixed_estimate(0.17))
+    first, second = report.records
+    assert calls == [0.16, 0.17, 0.16]
+    assert first.no_plan_at_mu is None and first.planned_mu == 0.16
+    assert second.plan_success and second.no_plan_at_mu == 0.17 and second.planned_mu == 0.16
+    assert "planned with the prior friction (none with the estimate)" in second.plan_reason
+    rows = report.summary()["iterations"]
+    assert "no_plan_at_mu" not in rows[0] and rows[1]["no_plan_at_mu"] == 0.17
+    # The planner's input (the measured pose) is reported beside the true pose's error.
+    measured = np.array(rows[1]["measured_error_before_mm_mm_deg"])
+    true = np.array(rows[1]["error_before_mm_mm_deg"])
+    assert 0 < np.abs(measured - true).max() < 3.0  # the executor's 0.5 mm / 0.2 deg noise
+
+
+def test_the_loop_does_not_plan_twice_when_no_estimate_is_usable():
+    calls = []
+
+    def planner(r_init, r_goal, params):
+        calls.append(params.mu)
+        config = (PlannerConfig(limit_scale=0.1, max_detours=0, slide_warps=(), slide_leads=())
+                  if len(calls) > 1 else PlannerConfig())
+        return plan_dynamic_regrasp(r_init, r_goal, params=params, config=config)
+
+    def unidentifiable(result, plan, params):
+        estimate = _fixed_estimate(0.17)(result, plan, params)
+        estimate.identifiable = False
+        return estimate
+
+    executor = AnalyticExecutor(THESIS_INIT, config=AnalyticExecutorConfig(seed=0))
+    report = iterate_regrasp(executor, THESIS_GOAL, iterations=2, planner=planner,
+                             planner_kwargs={"params": PinchGraspParams(mu=0.16)},
+                             estimator=unidentifiable)
+    # The second plan fails at the prior itself: planning again with the same prior
+    # would only repeat it.
+    assert calls == [0.16, 0.16]
+    assert report.stopped_because == "planning failed at iteration 1"
+    assert report.records[1].no_plan_at_mu is None

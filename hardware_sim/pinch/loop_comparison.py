@@ -111,6 +111,12 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
             "error_after_mm_mm_deg": row["error_after_mm_mm_deg"],
             "planning_time_s": row["planning_time_s"],
             "planned_mu": row.get("planned_mu"),
+            # The estimate the loop tried first and found no plan for (None: it did not
+            # fall back to the prior), the planner's reason, and the measured error the
+            # planner was given (error_before is the true pose's).
+            "no_plan_at_mu": row.get("no_plan_at_mu"),
+            "plan_reason": row.get("plan_reason"),
+            "measured_error_before_mm_mm_deg": row.get("measured_error_before_mm_mm_deg"),
             "friction_estimate": row.get("friction_estimate"),
             "feedback": row.get("feedback"),
             "wall_time_s": row.get("wall_time_s"),

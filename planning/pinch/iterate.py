@@ -67,6 +67,9 @@ class IterationRecord:
     # the friction the plan was made with [-].
     friction_estimate: object | None = None
     planned_mu: float | None = None
+    # The estimated friction the loop planned with first and found no plan for (it then
+    # planned with the prior, planned_mu); None when it did not fall back.
+    no_plan_at_mu: float | None = None
 
     def error_before(self, r_goal) -> np.ndarray:
         ref = self.r_start_true if self.r_start_true is not None else self.r_start_measured
@@ -116,6 +119,12 @@ class IterationReport:
             # stay as they were).
             if rec.planned_mu is not None:
                 rows[-1]["planned_mu"] = rec.planned_mu
+            if rec.no_plan_at_mu is not None:
+                rows[-1]["no_plan_at_mu"] = rec.no_plan_at_mu
+            if rec.r_start_true is not None:
+                # What the planner was given (error_before is of the true pose).
+                rows[-1]["measured_error_before_mm_mm_deg"] = mm_deg(
+                    pose_error(rec.r_start_measured, self.r_goal))
             if rec.friction_estimate is not None:
                 rows[-1]["friction_estimate"] = rec.friction_estimate.summary()
             if rec.execution is not None and rec.execution.feedback is not None:
@@ -202,10 +211,13 @@ def iterate_regrasp(
         if estimator is not None:
             kwargs["params"] = _combined_params(base_params, estimates)
         start = time.perf_counter()
+        no_plan_at_mu = None
         try:
             plan = planner(r_meas, r_goal, **kwargs)
-            if estimator is not None and not plan.success and estimates:
+            if (estimator is not None and not plan.success
+                    and kwargs["params"] is not base_params):
                 # The estimate asks for a plan the limits do not allow: plan with the prior.
+                no_plan_at_mu = float(kwargs["params"].mu)
                 kwargs["params"] = base_params
                 plan = planner(r_meas, r_goal, **kwargs)
                 plan.reason += "; planned with the prior friction (none with the estimate)"
@@ -217,7 +229,8 @@ def iterate_regrasp(
         if plan is None or not plan.success:
             reason = reason if plan is None else plan.reason
             records.append(IterationRecord(k, r_meas, r_true, False, reason, planning_time,
-                                           np.zeros(3), None, None, None))
+                                           np.zeros(3), None, None, None,
+                                           planned_mu=planned_mu, no_plan_at_mu=no_plan_at_mu))
             stopped = f"planning failed at iteration {k}"
             break
         try:
@@ -226,14 +239,15 @@ def iterate_regrasp(
             records.append(IterationRecord(k, r_meas, r_true, False,
                                            f"the executor refused the plan: {error}",
                                            planning_time, plan.phase_times, None, None, None,
-                                           plan, planned_mu=planned_mu))
+                                           plan, planned_mu=planned_mu,
+                                           no_plan_at_mu=no_plan_at_mu))
             stopped = f"the executor refused the plan at iteration {k}"
             break
         except MeasurementUnavailable as error:  # executed, but its end cannot be measured
             r_end_true = getattr(executor, "true_relative_pose", lambda: None)()
             records.append(IterationRecord(k, r_meas, r_true, True, plan.reason, planning_time,
                                            plan.phase_times, None, None, r_end_true, plan,
-                                           planned_mu=planned_mu))
+                                           planned_mu=planned_mu, no_plan_at_mu=no_plan_at_mu))
             stopped = (f"no fresh measurement after iteration {k}, not replanning from stale "
                        f"data: {error}")
             break
@@ -245,7 +259,7 @@ def iterate_regrasp(
         records.append(IterationRecord(
             k, r_meas, r_true, True, plan.reason, planning_time, plan.phase_times, result,
             result.final_r_f_B_measured, r_end_true, plan, friction_estimate=estimate,
-            planned_mu=planned_mu,
+            planned_mu=planned_mu, no_plan_at_mu=no_plan_at_mu,
         ))
         if progress is not None:
             progress(k, records[-1])
