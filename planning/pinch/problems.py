@@ -76,7 +76,8 @@ def station_corrections() -> list:
     (``station_corrections.json`` beside this module; its ``runs`` give the commands that
     produced them).
 
-    Each is a dict: ``r_init`` (the r_f^B the loop measured before the plan) and
+    Each is a dict: ``r_init`` (the true r_f^B before the plan: the loop planned from
+    its motion-capture measurement, within the vision's error) and
     ``r_goal`` [m, m, rad], ``mu`` (the friction the loop planned with: its estimate, or
     the prior 0.16), ``run``, ``friction`` (the station's true friction), ``start``,
     ``plan`` (2 or 3: which plan of the loop) and ``fell_back`` (True for the 4 plans the
