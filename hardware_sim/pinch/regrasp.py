@@ -99,7 +99,8 @@ class StationPlanner:
     Plans with the 3R model of the station's WAM and each elbow band of ``bands`` in
     turn; returns the first feasible plan whose object stays ``min_clearance`` away from
     the WAM's links (checked with ``checker``, skipped when it is None), or a failed plan
-    whose reason lists every attempt. ``used`` records the band of each plan returned.
+    whose reason lists every attempt. ``used`` records the band of each plan returned,
+    ``last_plans`` the plan of every band tried in the latest call (their effort, e.g.).
     """
 
     def __init__(self, checker: ClearanceChecker | None = None, *,
@@ -110,6 +111,7 @@ class StationPlanner:
         if not self.bands:
             raise ValueError("bands = () breaks 'at least one elbow band'")
         self.used: list = []
+        self.last_plans: list = []
         # Sampling period of the clearance check [s] (the executor's, when made for one,
         # so that the executor finds each plan already checked).
         self.check_period = 0.01
@@ -127,9 +129,11 @@ class StationPlanner:
         if "arm" in kwargs:
             raise ValueError("StationPlanner chooses the arm model; do not pass arm=")
         attempts, last = [], None
+        self.last_plans = []
         for band in self.bands:
             plan = plan_dynamic_regrasp(r_init, r_goal, arm=station_arm(band), **kwargs)
             last = plan
+            self.last_plans.append(plan)
             if not plan.success:
                 attempts.append(f"min_elbow_angle {band:g} rad: {plan.reason}")
                 continue

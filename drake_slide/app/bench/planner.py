@@ -414,36 +414,33 @@ def bench_replans(quick: bool) -> bench.BenchResult:
 
 
 def _station_plan(problem: dict, stopped: list | None = None, **config_fields):
-    """Plan one station correction as the station does (each elbow band of
-    STATION_ELBOW_BANDS in turn until one plans; no clearance check, which needs the
-    station's plant): (the last band's plan with the bands' summed solve_time,
-    evaluations and stage seconds, wall seconds, CPU seconds). Appends True to
-    ``stopped`` when the refinement stop acted in any band, else False."""
+    """Plan one station correction with the station's planner
+    (:class:`hardware_sim.pinch.regrasp.StationPlanner`: each elbow band in turn until one
+    plans; no clearance check, which needs the station's plant): (its plan with the
+    bands' summed solve_time, evaluations and stage seconds, wall seconds, CPU seconds).
+    Appends True to ``stopped`` when the refinement stop acted in any band, else False."""
     import dataclasses
 
     from drake_slide.params import PinchGraspParams
-    from hardware_sim.pinch.regrasp import STATION_ELBOW_BANDS, station_arm
+    from hardware_sim.pinch.regrasp import StationPlanner
 
     params = dataclasses.replace(PinchGraspParams(), mu=float(problem["mu"]))
-    config = PlannerConfig(**config_fields)
+    planner = StationPlanner()
     start, cpu = time.perf_counter(), time.process_time()
-    solve_time, evaluations, stages, stop = 0.0, 0, {}, False
-    for band in STATION_ELBOW_BANDS:
-        plan = plan_dynamic_regrasp(problem["r_init"], problem["r_goal"], params=params,
-                                    arm=station_arm(band), config=config)
-        stop = stop or "refinement stopped" in plan.solver_status
-        solve_time += plan.solve_time
-        evaluations += plan.evaluations
-        for k, v in plan.stage_times.items():
-            stages[k] = stages.get(k, 0.0) + v
-        if plan.success:
-            break
+    plan = planner(problem["r_init"], problem["r_goal"], params=params,
+                   config=PlannerConfig(**config_fields))
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    bands = planner.last_plans
     if stopped is not None:
-        stopped.append(stop)
-    plan = dataclasses.replace(plan, solve_time=solve_time)
-    plan.evaluations, plan.starts_tried, plan.stage_times = (
-        evaluations, plan.starts_tried, stages)
-    return plan, time.perf_counter() - start, time.process_time() - cpu
+        stopped.append(any("refinement stopped" in p.solver_status for p in bands))
+    stages = {}
+    for p in bands:
+        for k, v in p.stage_times.items():
+            stages[k] = stages.get(k, 0.0) + v
+    plan = dataclasses.replace(plan, solve_time=sum(p.solve_time for p in bands),
+                               evaluations=sum(p.evaluations for p in bands),
+                               stage_times=stages)
+    return plan, wall, cpu
 
 
 @bench.register("planner.station_corrections",
