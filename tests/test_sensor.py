@@ -223,3 +223,39 @@ def test_estimator_state_survives_a_context_copy_and_restart():
     for a, b in zip(first, second, strict=True):
         assert a[ESTIMATE_LAYOUT["samples"]] >= 3
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.slow
+def test_an_averaged_measurement_at_rest_is_closer_to_the_truth_than_the_caf_estimate():
+    """executor.measure_window: the raw frames of a hold averaged, against the truth of the
+    plant (which the frames' noise was drawn around); the CAF's instantaneous estimate is
+    the baseline, measured the same number of times on the same seed."""
+    errors = {}
+    for window in (0.0, 0.25):
+        scenario = load_scenario(scenario_text=f"{{executor: {{measure_window: {window}}}}}")
+        executor = StationExecutor(scenario=scenario)
+        rows = []
+        for _ in range(6):
+            executor._advance(executor.time + 0.05)
+            measured = executor.measure_relative_pose()
+            rows.append(measured - executor.true_relative_pose())
+        errors[window] = np.array(rows)
+        if window:
+            # 0.25 s at 360 Hz is 90 frames; the 2 ms hold steps see most of them.
+            assert executor.last_averaged_frames >= 60, executor.last_averaged_frames
+    rms = {w: np.sqrt(np.mean(np.square(e), axis=0)) for w, e in errors.items()}
+    # Measured (25 Dec 2026): CAF 0.40 / 0.72 mm / 0.21 deg RMS, averaged 0.06 / 0.08 mm /
+    # 0.03 deg (marker noise 0.5 mm, 0.29 deg; sqrt(81) = 9).
+    assert np.all(np.abs(errors[0.25][:, :2]) < 0.3e-3), errors[0.25]
+    assert np.all(rms[0.25] < rms[0.0] / 3), rms
+
+
+@pytest.mark.slow
+def test_an_averaged_measurement_in_a_dropout_falls_back_to_the_caf_and_its_stale_wait():
+    scenario = load_scenario(scenario_text="{vision: {occlusions: [{start: 0.1, end: 0.6}]}, "
+                             "executor: {max_stale_wait: 0.05, measure_window: 0.2}}")
+    executor = StationExecutor(scenario=scenario)
+    executor._advance(0.15)
+    with pytest.raises(VisionStaleError, match="max_age"):
+        executor.measure_relative_pose()  # no frame in the 0.2 s hold, then 50 ms stale
+    assert executor.last_averaged_frames == 0

@@ -97,6 +97,7 @@ def test_unknown_scenario_name_lists_the_names():
     ("{vision: {spike_delay_max: 0.001}}", "vision.spike_delay_max"),
     ("{initial: {elbow: 0}}", "initial.elbow"),
     ("{filter: {period: 0.0025}}", "filter.period"),
+    ("{executor: {measure_window: -0.1}}", "executor.measure_window"),
 ])
 def test_out_of_range_values_name_the_field(text, name):
     with pytest.raises(ValueError, match=name.replace(".", r"\.")):

@@ -9,6 +9,8 @@ does.
   object from the motion capture through the CAF (Sec. 3.3), the hand (finger contact
   frame) from the joint encoders and the forward kinematics (Sec. 4.7.1: "the finger
   poses were calculated from the recorded joint angles and the forward kinematics").
+  With ``executor.measure_window`` > 0 it holds still that long and averages the raw
+  frames instead (the measurement noise divided by ~sqrt(frames)).
 * :meth:`StationExecutor.execute` refuses a plan whose joint trajectory breaks the arm's
   limits, or whose approach or motion would sweep the object within
   ``executor.min_clearance`` of the WAM's links (:mod:`hardware_sim.pinch.clearance`), before
@@ -50,6 +52,10 @@ from planning.pinch.plan import DynamicRegraspPlan, check_joint_limits
 
 __all__ = ["StationExecutor", "VisionStaleError"]
 
+# Fewest raw frames an averaged measurement (executor.measure_window) is made of; fewer
+# (vision dropped out in the window) and the measurement is the CAF's, with its stale wait.
+MIN_AVERAGED_FRAMES = 5
+
 
 
 class VisionStaleError(MeasurementUnavailable):
@@ -81,6 +87,8 @@ class StationExecutor:
         self._last_measured = scenario.initial.grasp.r_f_B.copy()
         self._clearance: ClearanceChecker | None = None
         self._lost: tuple[float, str] | None = None
+        # Raw frames in the last averaged measurement (executor.measure_window), else 0.
+        self.last_averaged_frames = 0
         self._next_check = 0.0
         self.results: list[ExecutionResult] = []
         self.simulator.set_monitor(self._monitor)
@@ -166,6 +174,10 @@ class StationExecutor:
         if self._lost is not None:
             raise RuntimeError(f"no object in the grasp: it left at t = {self._lost[0]:.3f} s "
                                f"({self._lost[1]})")
+        if self.scenario.executor.measure_window > 0.0:
+            averaged = self._averaged_measurement(self.scenario.executor.measure_window)
+            if averaged is not None:
+                return averaged
         estimate = self._estimate()
         waited, wait = 0.0, self.scenario.executor.max_stale_wait
         while estimate[ESTIMATE_LAYOUT["stale"]] > 0.5 and waited < wait - 1e-12:
@@ -189,6 +201,48 @@ class StationExecutor:
         r[2] = self._continuous(r[2])
         self._theta_ref = float(r[2])
         self._last_measured = r.copy()
+        return r
+
+    def _averaged_measurement(self, window: float) -> np.ndarray | None:
+        """r_f^B averaged over the raw motion-capture frames received while holding still
+        for ``window`` seconds (``executor.measure_window``), each frame paired with the
+        encoders' hand pose when it arrived; None when fewer than
+        ``MIN_AVERAGED_FRAMES`` arrived (a dropout: the caller falls back to the CAF and
+        its stale wait).
+
+        Why raw frames and not the CAF's estimate: at rest the CAF's constant-acceleration
+        fit over its last n = 10 frames (Sec. 3.3) passes most of the marker noise through
+        (its end-point value is off by about as much as one frame), and successive
+        estimates share frames, so averaging them gains less than averaging the frames.
+        The averages are of x, y and the angle unwrapped about the last reported one; the
+        object is at rest in the grasp here (after a plan's settle time or before the
+        first), so the frames' delays do not matter.
+        """
+        self.last_averaged_frames = 0
+        frames: dict[int, np.ndarray] = {}
+        step = self.scenario.controller.period
+        t_end = self.time + window
+        while self.time < t_end - 1e-12:
+            if not self._advance(min(self.time + step, t_end)):
+                raise RuntimeError(f"no object in the grasp: it left at t = "
+                                   f"{self._lost[0]:.3f} s ({self._lost[1]})")
+            estimate = self._estimate()
+            index = estimate[ESTIMATE_LAYOUT["raw_index"]]
+            pose = estimate[ESTIMATE_LAYOUT["raw_pose"]]
+            if not (np.isfinite(index) and np.all(np.isfinite(pose))) or int(index) in frames:
+                continue
+            q = self.station.plant.GetPositions(self.station.plant_context(
+                self.simulator.get_context()))
+            _, X_WF = self._poses_from_positions(q)
+            r = relative_pose_body(np.array([pose[0], pose[1], pose[5]]), planar_pose(X_WF))
+            r[2] = self._continuous(r[2])
+            frames[int(index)] = r
+        if len(frames) < MIN_AVERAGED_FRAMES:
+            return None
+        r = np.mean(np.array(list(frames.values())), axis=0)
+        self._theta_ref = float(r[2])
+        self._last_measured = r.copy()
+        self.last_averaged_frames = len(frames)
         return r
 
     def true_relative_pose(self) -> np.ndarray:

@@ -55,7 +55,7 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
              fast_approach: bool = True, label: str = "", save_dir: str | None = None,
              feedback_law: str = "pd", saturation: str = "scale",
              plan_limit_scale: float | None = None, plan_mu: float | None = None,
-             stick_margin: float | None = None) -> dict:
+             stick_margin: float | None = None, measure_window: float | None = None) -> dict:
     """One loop run on a fresh station (see the module notes); never raises for a failed
     experiment or a refused plan (``completed`` False and ``failure``). With ``save_dir``
     the case is written there at once (``<friction>_<loop>_<label>.json``) with the first
@@ -65,7 +65,9 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     ``saturation`` its ``feedback.saturation`` ("scale" or "task"), ``plan_limit_scale``
     the plans' share of the rate limits (``planning.limit_scale``; None: the planner's),
     ``plan_mu`` and ``stick_margin`` the planner's friction prior and sticking margin
-    (``planning.mu``, ``planning.stick_margin``; None: 0.16 and 0.15)."""
+    (``planning.mu``, ``planning.stick_margin``; None: 0.16 and 0.15), ``measure_window``
+    the executor's averaging hold at each measurement (``executor.measure_window``; None:
+    0, the CAF's estimate)."""
     from hardware_sim.pinch.regrasp import run_regrasp, summarise
     from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
 
@@ -81,6 +83,9 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     scenario.planning.mu = plan_mu
     scenario.planning.stick_margin = stick_margin
     scenario.planning.validate("planning")
+    if measure_window is not None:
+        scenario.executor.measure_window = float(measure_window)
+        scenario.executor.validate("executor")
     scenario.initial.grasp = GraspPlacement(x=float(r_init[0]), y=float(r_init[1]),
                                             theta_deg=math.degrees(r_init[2]))
     if fast_approach:
@@ -93,7 +98,7 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     if saturation != "scale":
         out["feedback_saturation"] = saturation
     for name, value in (("plan_limit_scale", plan_limit_scale), ("plan_mu", plan_mu),
-                        ("stick_margin", stick_margin)):
+                        ("stick_margin", stick_margin), ("measure_window", measure_window)):
         if value is not None:
             out[name] = float(value)
     try:
@@ -160,8 +165,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                   workers: int = 2, fast_approach: bool = True, progress=None,
                   save_dir: str | None = None, feedback_law: str = "pd",
                   saturation: str = "scale", plan_limit_scale: float | None = None,
-                  plan_mu: float | None = None, stick_margin: float | None = None
-                  ) -> list[dict]:
+                  plan_mu: float | None = None, stick_margin: float | None = None,
+                  measure_window: float | None = None) -> list[dict]:
     """Every (friction, loop, start) case; ``starts`` is a list of (label, r_init).
     Cases run on the local engine of :mod:`hardware_sim.common.engine` with ``workers``
     processes (1: in this process); a case whose worker fails twice is reported with its
@@ -169,12 +174,15 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
     feedback loops' ``feedback.law`` ("pd" or "tvlqr") and ``saturation`` their
     ``feedback.saturation`` ("scale" or "task"), ``plan_limit_scale`` the plans'
     ``planning.limit_scale`` (None: the planner's 0.9), ``plan_mu`` / ``stick_margin`` its
-    ``planning.mu`` / ``planning.stick_margin``, all checked first."""
-    from hardware_sim.pinch.scenario import PlanningConfig, SlideFeedbackConfig
+    ``planning.mu`` / ``planning.stick_margin``, ``measure_window`` the executor's
+    ``executor.measure_window``, all checked first."""
+    from hardware_sim.pinch.scenario import ExecutorConfig, PlanningConfig, SlideFeedbackConfig
 
     SlideFeedbackConfig(law=feedback_law, saturation=saturation).validate("feedback")
     PlanningConfig(limit_scale=plan_limit_scale, mu=plan_mu,
                    stick_margin=stick_margin).validate("planning")
+    if measure_window is not None:
+        ExecutorConfig(measure_window=measure_window).validate("executor")
     from hardware_sim.common.engine import Engine, Task, run_tasks
     from hardware_sim.pinch.regrasp import LOOP_MODES
 
@@ -193,7 +201,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                        label=label, iterations=iterations, fast_approach=fast_approach,
                        save_dir=save_dir, feedback_law=feedback_law,
                        saturation=saturation, plan_limit_scale=plan_limit_scale,
-                       plan_mu=plan_mu, stick_margin=stick_margin))
+                       plan_mu=plan_mu, stick_margin=stick_margin,
+                       measure_window=measure_window))
              for i, (mu, loop, label, r, s) in enumerate(cases)]
 
     def failed(task, error):

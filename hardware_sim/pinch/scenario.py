@@ -203,6 +203,12 @@ class ExecutorConfig:
     # Longest hold for fresh vision when a measurement finds the estimate stale (a
     # dropout), in steps of filter.max_age [s]; still stale then, the loop stops.
     max_stale_wait: float = 0.5
+    # Hold still this long at each measurement and average the raw motion-capture frames
+    # received meanwhile (0: the CAF's estimate at that instant, as before) [s]. At rest
+    # the CAF barely smooths (its fit spans 10 frames): its estimate is off by ~0.45 mm
+    # and ~0.3 deg (one sigma per axis, the marker noise of vision.*_noise_std); N frames
+    # divide the marker noise by sqrt(N) (0.25 s at 360 Hz: 90 frames).
+    measure_window: float = 0.0
 
     def validate(self, path: str) -> None:
         # Holds are bounded by MAX_HOLD (each simulated second costs about a second of
@@ -222,6 +228,7 @@ class ExecutorConfig:
         check_in_range(f"{path}.clearance_check_period", self.clearance_check_period,
                        1e-4, 1.0)
         check_in_range(f"{path}.max_stale_wait", self.max_stale_wait, 0.0, MAX_HOLD)
+        check_in_range(f"{path}.measure_window", self.measure_window, 0.0, MAX_HOLD)
 
 
 @dataclasses.dataclass

@@ -20,7 +20,10 @@ one common scale (``feedback.saturation``); ``--plan-limit-scale`` plans with a 
 share of the rate limits (``planning.limit_scale``), leaving the feedback headroom;
 ``--plan-friction`` and ``--stick-margin`` plan with another friction prior and sticking
 margin (``planning.mu``, ``planning.stick_margin``: which true frictions one plan
-covers). Exit
+covers); ``--measure-window`` averages the raw motion-capture frames of that many seconds
+at rest for every measurement between regrasps (``executor.measure_window``);
+``--approach station`` moves to each plan's start at the executor's own speed instead of
+the grid's faster one. Exit
 code 0 when every case completed, 1 otherwise, 2 for bad input.
 """
 
@@ -37,6 +40,8 @@ from drake_slide.app.outputs import OutputSet
 MAX_CASES = 1000
 MAX_ITERATIONS = 20
 MAX_WORKERS = 64
+# Longest measurement hold (each simulated second costs about a second of CPU or more).
+MAX_WINDOW = 2.0
 
 __all__ = ["add_arguments", "run"]
 
@@ -72,6 +77,14 @@ def add_arguments(parser) -> None:
     parser.add_argument("--stick-margin", type=float, default=None, metavar="M",
                         help="the plans' sticking margin (planning.stick_margin, 0-0.9; "
                              "default 0.15)")
+    parser.add_argument("--measure-window", type=float, default=None, metavar="S",
+                        help="hold still S seconds at each measurement between regrasps and "
+                             "average the raw motion-capture frames (executor.measure_window;"
+                             " default 0: the CAF's estimate at that instant)")
+    parser.add_argument("--approach", default="fast", choices=("fast", "station"),
+                        help="the move to each plan's start: fast (peak 1 rad/s, 3 rad/s^2; "
+                             "default) or station (the executor's own 0.3 rad/s, 1 rad/s^2, "
+                             "~3x the simulated time; the object creeps less in the grasp)")
     parser.add_argument("--out", default="out/loop_compare", metavar="DIR",
                         help="output folder (default out/loop_compare)")
 
@@ -120,6 +133,9 @@ def run(args) -> int:
     margin = args.stick_margin
     if margin is not None and not (math.isfinite(margin) and 0 <= margin <= 0.9):
         raise ValueError(f"--stick-margin = {margin} breaks '0 <= M <= 0.9'")
+    window = args.measure_window
+    if window is not None and not (math.isfinite(window) and 0 <= window <= MAX_WINDOW):
+        raise ValueError(f"--measure-window = {window} breaks '0 <= S <= {MAX_WINDOW:g}'")
     with OutputSet(args.out, command="loop-compare") as out:  # checked before any work
         code, table, files, wall = _run(args, out, frictions, loops)
     print(table)
@@ -144,7 +160,9 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                             progress=progress, save_dir=str(out.path("cases")),
                             feedback_law=args.feedback_law, saturation=args.saturation,
                             plan_limit_scale=args.plan_limit_scale,
-                            plan_mu=args.plan_friction, stick_margin=args.stick_margin)
+                            plan_mu=args.plan_friction, stick_margin=args.stick_margin,
+                            measure_window=args.measure_window,
+                            fast_approach=args.approach == "fast")
     wall = time.perf_counter() - start
     files = ["summary.json"]
     traces = {}
@@ -163,7 +181,9 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
     table = comparison_table(results)
     summary = {"job": "loop-compare", "frictions": frictions, "loops": loops,
                "starts": args.starts, "iterations": args.iterations, "seed": args.seed,
-               "feedback_law": args.feedback_law, "wall_time_s": wall,
+               "feedback_law": args.feedback_law, "measure_window": args.measure_window,
+               "approach": args.approach,
+               "wall_time_s": wall,
                "table": table.splitlines(), "cases": results, "files": files}
     out.write_json("summary.json", summary)
     return 0 if all(case.get("completed") for case in results) else 1, table, files, wall

@@ -126,6 +126,7 @@ OneOfEverything:
     min_clearance: 0.004
     clearance_check_period: 0.02
     max_stale_wait: 0.2
+    measure_window: 0.1
   feedback:
     enabled: true
     natural_frequency: 20.0
