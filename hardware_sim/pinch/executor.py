@@ -30,6 +30,7 @@ import time
 import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import EventStatus
+from pydrake.trajectories import PiecewisePolynomial
 
 from drake_slide.params import ArmLimits
 from drake_slide.planar_dynamics import relative_pose_body
@@ -306,6 +307,42 @@ class StationExecutor:
                 rate_hz=1.0 / feedback.period, law=feedback.config.law)
         self.results.append(result)
         return result
+
+    def approach(self, plan: DynamicRegraspPlan) -> float:
+        """Move to ``plan``'s start configuration (the same minimum-jerk move as
+        :meth:`execute` makes first) and hold ``executor.settle_time`` there, without
+        running the plan; returns the move's duration [s]. Refuses what :meth:`execute`
+        refuses (joint limits, clearance) with the same errors. The loop measures the grasp
+        after it (``executor.replan_after_approach``): the move shifts the object in the
+        grasp a little, after the measurement the plan was made from. A later
+        :meth:`execute` of this plan then starts with no move; of a plan replanned from
+        here, with a short one.
+        """
+        plan.require_success()
+        check_joint_limits(plan, self.limits)
+        if self._lost is not None:
+            return 0.0
+        config = self.scenario.executor
+        joint_q = plan.joint_q
+        q_plan = joint_q.value(joint_q.start_time())[:, 0]
+        q_start = planar_wam_positions(q_plan)
+        duration = minimum_jerk_duration(q_start - self._command,
+                                         max_velocity=config.approach_max_velocity,
+                                         max_acceleration=config.approach_max_acceleration)
+        t_begin = self.time
+        at_start = PiecewisePolynomial.ZeroOrderHold([0.0, config.settle_time + 1e-3],
+                                                     np.column_stack([q_plan, q_plan]))
+        reference = joint_reference(t0=t_begin, q_now=self._command, q_start=q_start,
+                                    approach_duration=duration, joint_q=at_start,
+                                    hold=planar_wam_positions(np.zeros(3)))
+        self.check_clearance(plan, reference, t_begin=t_begin, t_plan0=t_begin + duration)
+        if self.station.feedback is None:
+            self.station.controller.set_reference(reference)
+        else:
+            self.station.feedback.set_plan(reference, r_f_B=None)
+        self._advance(t_begin + duration + config.settle_time)
+        self._command = reference.value(reference.end_time())[:, 0]
+        return duration
 
     def check_clearance(self, plan: DynamicRegraspPlan, reference, *, t_begin: float,
                         t_plan0: float) -> float:

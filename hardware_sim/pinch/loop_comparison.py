@@ -55,7 +55,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
              fast_approach: bool = True, label: str = "", save_dir: str | None = None,
              feedback_law: str = "pd", saturation: str = "scale",
              plan_limit_scale: float | None = None, plan_mu: float | None = None,
-             stick_margin: float | None = None, measure_window: float | None = None) -> dict:
+             stick_margin: float | None = None, measure_window: float | None = None,
+             replan_after_approach: bool = False) -> dict:
     """One loop run on a fresh station (see the module notes); never raises for a failed
     experiment or a refused plan (``completed`` False and ``failure``). With ``save_dir``
     the case is written there at once (``<friction>_<loop>_<label>.json``) with the first
@@ -67,7 +68,9 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     ``plan_mu`` and ``stick_margin`` the planner's friction prior and sticking margin
     (``planning.mu``, ``planning.stick_margin``; None: 0.16 and 0.15), ``measure_window``
     the executor's averaging hold at each measurement (``executor.measure_window``; None:
-    0, the CAF's estimate)."""
+    0, the CAF's estimate), ``replan_after_approach`` the executor's
+    ``executor.replan_after_approach`` (measure again after each move to a plan's start and
+    replan from there)."""
     from hardware_sim.pinch.regrasp import run_regrasp, summarise
     from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
 
@@ -85,7 +88,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     scenario.planning.validate("planning")
     if measure_window is not None:
         scenario.executor.measure_window = float(measure_window)
-        scenario.executor.validate("executor")
+    scenario.executor.replan_after_approach = bool(replan_after_approach)
+    scenario.executor.validate("executor")
     scenario.initial.grasp = GraspPlacement(x=float(r_init[0]), y=float(r_init[1]),
                                             theta_deg=math.degrees(r_init[2]))
     if fast_approach:
@@ -97,6 +101,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
         out["feedback_law"] = feedback_law
     if saturation != "scale":
         out["feedback_saturation"] = saturation
+    if replan_after_approach:
+        out["replan_after_approach"] = True
     for name, value in (("plan_limit_scale", plan_limit_scale), ("plan_mu", plan_mu),
                         ("stick_margin", stick_margin), ("measure_window", measure_window)):
         if value is not None:
@@ -122,6 +128,9 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
             "no_plan_at_mu": row.get("no_plan_at_mu"),
             "plan_reason": row.get("plan_reason"),
             "measured_error_before_mm_mm_deg": row.get("measured_error_before_mm_mm_deg"),
+            "approach_creep_mm_mm_deg": row.get("approach_creep_mm_mm_deg"),
+            "approach_shift_mm_mm_deg": row.get("approach_shift_mm_mm_deg"),
+            "replanned_after_approach": row.get("replanned_after_approach"),
             "friction_estimate": row.get("friction_estimate"),
             "feedback": row.get("feedback"),
             "wall_time_s": row.get("wall_time_s"),
@@ -166,7 +175,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                   save_dir: str | None = None, feedback_law: str = "pd",
                   saturation: str = "scale", plan_limit_scale: float | None = None,
                   plan_mu: float | None = None, stick_margin: float | None = None,
-                  measure_window: float | None = None) -> list[dict]:
+                  measure_window: float | None = None,
+                  replan_after_approach: bool = False) -> list[dict]:
     """Every (friction, loop, start) case; ``starts`` is a list of (label, r_init).
     Cases run on the local engine of :mod:`hardware_sim.common.engine` with ``workers``
     processes (1: in this process); a case whose worker fails twice is reported with its
@@ -175,7 +185,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
     ``feedback.saturation`` ("scale" or "task"), ``plan_limit_scale`` the plans'
     ``planning.limit_scale`` (None: the planner's 0.9), ``plan_mu`` / ``stick_margin`` its
     ``planning.mu`` / ``planning.stick_margin``, ``measure_window`` the executor's
-    ``executor.measure_window``, all checked first."""
+    ``executor.measure_window`` and ``replan_after_approach`` its
+    ``executor.replan_after_approach``, all checked first."""
     from hardware_sim.pinch.scenario import ExecutorConfig, PlanningConfig, SlideFeedbackConfig
 
     SlideFeedbackConfig(law=feedback_law, saturation=saturation).validate("feedback")
@@ -202,7 +213,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                        save_dir=save_dir, feedback_law=feedback_law,
                        saturation=saturation, plan_limit_scale=plan_limit_scale,
                        plan_mu=plan_mu, stick_margin=stick_margin,
-                       measure_window=measure_window))
+                       measure_window=measure_window,
+                       replan_after_approach=replan_after_approach))
              for i, (mu, loop, label, r, s) in enumerate(cases)]
 
     def failed(task, error):

@@ -229,9 +229,13 @@ def run_regrasp(*, scenario: Scenario, iterations: int = 3, r_goal=THESIS_GOAL,
     params = scenario.planning.planner_params()
     if params is not None:
         planner_kwargs.setdefault("params", params)
-    report = iterate_regrasp(executor, r_goal, iterations=iterations, planner=planner,
-                             planner_kwargs=planner_kwargs, progress=after,
-                             estimator=estimator)
+    config = scenario.executor
+    report = iterate_regrasp(
+        executor, r_goal, iterations=iterations, planner=planner,
+        planner_kwargs=planner_kwargs, progress=after, estimator=estimator,
+        replan_after_approach=(config.replan_tolerance,
+                               math.radians(config.replan_tolerance_deg))
+        if config.replan_after_approach else None)
     return RegraspRun(scenario=scenario, r_goal=r_goal, iterations=iterations, report=report,
                       executor=executor, planner=station_planner,
                       build_time=build_time, loop_time=time.perf_counter() - start, loop=loop)

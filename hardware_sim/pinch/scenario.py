@@ -209,6 +209,15 @@ class ExecutorConfig:
     # and ~0.3 deg (one sigma per axis, the marker noise of vision.*_noise_std); N frames
     # divide the marker noise by sqrt(N) (0.25 s at 360 Hz: 90 frames).
     measure_window: float = 0.0
+    # Measure again after the move to a plan's start and, when the grasp moved more than
+    # replan_tolerance [m] (or replan_tolerance_deg [deg]) from the pose the plan was made
+    # for, plan once more from there (its own move is then short) before running it
+    # (off by default). Why: the move itself shifts the object in the grasp, one-signed,
+    # after the measurement the plan was made from (measured on 25 Dec: 0.1-0.6 mm in the
+    # loop-compare grid's fast move, 0.03-0.16 mm at the default speeds).
+    replan_after_approach: bool = False
+    replan_tolerance: float = 1e-4
+    replan_tolerance_deg: float = 0.1
 
     def validate(self, path: str) -> None:
         # Holds are bounded by MAX_HOLD (each simulated second costs about a second of
@@ -229,6 +238,8 @@ class ExecutorConfig:
                        1e-4, 1.0)
         check_in_range(f"{path}.max_stale_wait", self.max_stale_wait, 0.0, MAX_HOLD)
         check_in_range(f"{path}.measure_window", self.measure_window, 0.0, MAX_HOLD)
+        check_in_range(f"{path}.replan_tolerance", self.replan_tolerance, 0.0, 0.05)
+        check_in_range(f"{path}.replan_tolerance_deg", self.replan_tolerance_deg, 0.0, 90.0)
 
 
 @dataclasses.dataclass

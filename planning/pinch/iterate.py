@@ -70,6 +70,11 @@ class IterationRecord:
     # The estimated friction the loop planned with first and found no plan for (it then
     # planned with the prior, planned_mu); None when it did not fall back.
     no_plan_at_mu: float | None = None
+    # With ``iterate_regrasp(replan_after_approach=...)``: the measured grasp after the
+    # move to the first plan's start minus the one that plan was made from [m, m, rad],
+    # and whether the loop planned again from there (r_start_* are then that pose's).
+    approach_shift: np.ndarray | None = None
+    replanned_after_approach: bool = False
 
     def error_before(self, r_goal) -> np.ndarray:
         ref = self.r_start_true if self.r_start_true is not None else self.r_start_measured
@@ -125,6 +130,9 @@ class IterationReport:
                 # What the planner was given (error_before is of the true pose).
                 rows[-1]["measured_error_before_mm_mm_deg"] = mm_deg(
                     pose_error(rec.r_start_measured, self.r_goal))
+            if rec.approach_shift is not None:
+                rows[-1]["approach_shift_mm_mm_deg"] = mm_deg(rec.approach_shift)
+                rows[-1]["replanned_after_approach"] = rec.replanned_after_approach
             if rec.friction_estimate is not None:
                 rows[-1]["friction_estimate"] = rec.friction_estimate.summary()
             if rec.execution is not None and rec.execution.feedback is not None:
@@ -164,6 +172,7 @@ def iterate_regrasp(
     stop_tolerance: tuple = (2e-4, math.radians(0.05)),
     progress=None,
     estimator=None,
+    replan_after_approach: tuple | None = None,
 ) -> IterationReport:
     """Measure, replan to ``r_goal`` and execute, ``iterations`` times (Sec. 4.7.2).
 
@@ -180,6 +189,13 @@ def iterate_regrasp(
     inverse-variance mean of the identifiable estimates so far
     (:func:`_combined_params`; the prior ``planner_kwargs["params"]`` until one is);
     when no plan exists with the estimate the prior is used again (said in the reason).
+
+    With ``replan_after_approach = (position [m], angle [rad])`` and an executor that has
+    ``approach(plan)`` (:meth:`hardware_sim.pinch.executor.StationExecutor.approach`),
+    each plan's move to its start is made first and the grasp measured again; when it
+    moved more than either tolerance from the pose the plan was made for, the loop plans
+    once more from the new measurement (same friction) and runs that plan, whose own move
+    is then short; if that plan fails the first one runs from where the object now is.
     """
     if not isinstance(executor, RegraspExecutor):
         raise ValueError(f"executor = {executor!r} does not implement RegraspExecutor")
@@ -233,7 +249,30 @@ def iterate_regrasp(
                                            planned_mu=planned_mu, no_plan_at_mu=no_plan_at_mu))
             stopped = f"planning failed at iteration {k}"
             break
+        shift, replanned = None, False
+        approach = getattr(executor, "approach", None)
         try:
+            if replan_after_approach is not None and approach is not None:
+                approach(plan)
+                try:
+                    r_now = np.asarray(executor.measure_relative_pose(), float)
+                except MeasurementUnavailable:
+                    r_now = None  # no fresh vision at the start: run the plan as made
+                if r_now is not None:
+                    shift = r_now - r_meas
+                if shift is not None and (
+                        math.hypot(shift[0], shift[1]) > replan_after_approach[0]
+                        or abs(shift[2]) > replan_after_approach[1]):
+                    start = time.perf_counter()
+                    try:
+                        again = planner(r_now, r_goal, **kwargs)
+                    except ValueError:
+                        again = None
+                    planning_time += time.perf_counter() - start
+                    if again is not None and again.success:
+                        plan, replanned = again, True
+                        r_meas = r_now
+                        r_true = getattr(executor, "true_relative_pose", lambda: None)()
             result = executor.execute(plan)
         except ValueError as error:  # the executor refused the plan before running it
             records.append(IterationRecord(k, r_meas, r_true, False,
@@ -260,6 +299,7 @@ def iterate_regrasp(
             k, r_meas, r_true, True, plan.reason, planning_time, plan.phase_times, result,
             result.final_r_f_B_measured, r_end_true, plan, friction_estimate=estimate,
             planned_mu=planned_mu, no_plan_at_mu=no_plan_at_mu,
+            approach_shift=shift, replanned_after_approach=replanned,
         ))
         if progress is not None:
             progress(k, records[-1])

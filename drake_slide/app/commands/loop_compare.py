@@ -23,7 +23,8 @@ margin (``planning.mu``, ``planning.stick_margin``: which true frictions one pla
 covers); ``--measure-window`` averages the raw motion-capture frames of that many seconds
 at rest for every measurement between regrasps (``executor.measure_window``);
 ``--approach station`` moves to each plan's start at the executor's own speed instead of
-the grid's faster one. Exit
+the grid's faster one; ``--replan-after-approach`` measures again after that move and
+plans from there when the grasp moved (``executor.replan_after_approach``). Exit
 code 0 when every case completed, 1 otherwise, 2 for bad input.
 """
 
@@ -85,6 +86,10 @@ def add_arguments(parser) -> None:
                         help="the move to each plan's start: fast (peak 1 rad/s, 3 rad/s^2; "
                              "default) or station (the executor's own 0.3 rad/s, 1 rad/s^2, "
                              "~3x the simulated time; the object creeps less in the grasp)")
+    parser.add_argument("--replan-after-approach", action="store_true",
+                        help="measure again after each move to a plan's start and replan "
+                             "from there when the grasp moved (executor.replan_after_approach;"
+                             " with --measure-window)")
     parser.add_argument("--out", default="out/loop_compare", metavar="DIR",
                         help="output folder (default out/loop_compare)")
 
@@ -162,7 +167,8 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                             plan_limit_scale=args.plan_limit_scale,
                             plan_mu=args.plan_friction, stick_margin=args.stick_margin,
                             measure_window=args.measure_window,
-                            fast_approach=args.approach == "fast")
+                            fast_approach=args.approach == "fast",
+                            replan_after_approach=args.replan_after_approach)
     wall = time.perf_counter() - start
     files = ["summary.json"]
     traces = {}
@@ -182,7 +188,7 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
     summary = {"job": "loop-compare", "frictions": frictions, "loops": loops,
                "starts": args.starts, "iterations": args.iterations, "seed": args.seed,
                "feedback_law": args.feedback_law, "measure_window": args.measure_window,
-               "approach": args.approach,
+               "approach": args.approach, "replan_after_approach": args.replan_after_approach,
                "wall_time_s": wall,
                "table": table.splitlines(), "cases": results, "files": files}
     out.write_json("summary.json", summary)

@@ -127,6 +127,9 @@ OneOfEverything:
     clearance_check_period: 0.02
     max_stale_wait: 0.2
     measure_window: 0.1
+    replan_after_approach: true
+    replan_tolerance: 0.0002
+    replan_tolerance_deg: 0.2
   feedback:
     enabled: true
     natural_frequency: 20.0
