@@ -85,6 +85,34 @@ def test_the_world_keeps_its_state_between_executions(executor):
     np.testing.assert_allclose(hand_after[:2], hand_before[:2] + [-0.01, 0.01], atol=5e-4)
 
 
+def test_approach_moves_to_the_plan_start_and_execute_then_starts_there(executor):
+    scenario = executor.scenario
+    start = scenario.initial.hand.pose + np.array([0.03, -0.02, 0.05])
+    plan = _plan(scenario, [0.03, 0.0, 0.05], 0.4, start=start)
+    t_before = executor.time
+    duration = executor.approach(plan)
+    assert duration > 0.1
+    assert executor.time == pytest.approx(t_before + duration + scenario.executor.settle_time,
+                                          abs=1e-9)
+    hand = executor.station.hand_pose(executor.simulator.get_context())
+    np.testing.assert_allclose(hand[:2], start[:2], atol=5e-4)
+    assert executor.approach(plan) == 0.0  # already there
+    result = executor.execute(plan)
+    assert result.success, result.reason
+    assert result.approach_duration == 0.0
+    np.testing.assert_allclose(result.final_r_f_B_true[:2], scenario.initial.grasp.r_f_B[:2],
+                               atol=5e-5)
+
+
+def test_approach_refuses_what_execute_refuses(executor):
+    scenario = executor.scenario
+    plan = _plan(scenario, [0.1, 0.0, 0.0], 0.1)  # beyond Table 4.1, as below
+    t_before = executor.time
+    with pytest.raises(ValueError, match=r"WAM joint \d .* at t = .* breaks"):
+        executor.approach(plan)
+    assert executor.time == t_before, "moved for a refused plan"
+
+
 def test_a_plan_breaking_a_joint_limit_is_refused_before_simulating(executor):
     scenario = executor.scenario
     # 10 cm in 0.1 s needs ~58 m/s^2 at the hand: beyond Table 4.1.

@@ -264,3 +264,58 @@ def test_the_loop_does_not_plan_twice_when_no_estimate_is_usable():
     assert calls == [0.16, 0.16]
     assert report.stopped_because == "planning failed at iteration 1"
     assert report.records[1].no_plan_at_mu is None
+
+
+class _CreepingExecutor(AnalyticExecutor):
+    """The analytic executor with a move to each plan's start that shifts the object in
+    the grasp by ``creep`` (as the station's fast approach does, 0.1-0.6 mm)."""
+
+    def __init__(self, *args, creep, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.creep = np.asarray(creep, float)
+        self.approached = []
+
+    def approach(self, plan):
+        self.approached.append(plan.r_f_B.value(plan.r_f_B.start_time())[:, 0].copy())
+        if len(self.approached) == 1:  # the first plan's move; the replan's is short
+            self._r_true = self._r_true + self.creep
+        return 1.0
+
+
+def test_the_loop_replans_from_the_grasp_measured_after_the_move_to_the_start():
+    creep = np.array([4e-4, 5e-4, 0.0])
+    executor = _CreepingExecutor(THESIS_INIT, creep=creep, config=AnalyticExecutorConfig(
+        seed=0, measurement_noise_std=(1e-6, 1e-6, 1e-6)))
+    calls = []
+
+    def planner(r_init, r_goal, **kwargs):
+        calls.append(np.array(r_init))
+        return plan_dynamic_regrasp(r_init, r_goal, **kwargs)
+
+    report = iterate_regrasp(executor, THESIS_GOAL, iterations=1, planner=planner,
+                             replan_after_approach=(1e-4, math.radians(0.1)))
+    record = report.records[0]
+    assert record.replanned_after_approach, record.plan_reason
+    np.testing.assert_allclose(record.approach_shift, creep, atol=1e-5)
+    # The second plan starts where the object is after the move, and it ran.
+    assert len(calls) == 2
+    np.testing.assert_allclose(calls[1], THESIS_INIT + creep, atol=1e-5)
+    np.testing.assert_allclose(record.r_start_measured, calls[1])
+    np.testing.assert_allclose(record.r_start_true, THESIS_INIT + creep)
+    np.testing.assert_allclose(record.plan.r_f_B.value(record.plan.r_f_B.start_time())[:, 0],
+                               calls[1], atol=1e-9)
+    assert record.execution.success
+
+
+def test_the_loop_keeps_the_plan_when_the_move_did_not_shift_the_grasp():
+    executor = _CreepingExecutor(THESIS_INIT, creep=np.zeros(3), config=AnalyticExecutorConfig(
+        seed=0, measurement_noise_std=(1e-6, 1e-6, 1e-6)))
+    report = iterate_regrasp(executor, THESIS_GOAL, iterations=1,
+                             replan_after_approach=(1e-4, math.radians(0.1)))
+    record = report.records[0]
+    assert not record.replanned_after_approach
+    assert np.all(np.abs(record.approach_shift) < 1e-5)
+    assert len(executor.approached) == 1
+    row = report.summary()["iterations"][0]
+    assert row["replanned_after_approach"] is False
+    assert len(row["approach_shift_mm_mm_deg"]) == 3
