@@ -11,7 +11,11 @@ the first regrasp's r_f^B(t) (planned, true, measured; every 5 ms) for the figur
 :func:`compare_loops` runs the cases in worker processes (each builds its own station).
 ``fast_approach`` raises the executor's approach limits (peak 1 rad/s, 3 rad/s^2 instead
 of 0.3 rad/s, 1 rad/s^2: hand accelerations still far below the sticking limit) so the
-slow move between regrasps does not dominate the run time; it changes no regrasp.
+slow move between regrasps does not dominate the run time. It is not free: the move
+shifts the object in the grasp after the measurement the plan was made from, one-signed,
+by 0.1-0.6 mm (0.03-0.16 mm at the executor's own speeds; measured on 25 Dec at 0.19,
+four starts, both regrasps); ``replan_after_approach`` measures again after the move and
+plans from there.
 """
 
 from __future__ import annotations
