@@ -60,7 +60,7 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
              feedback_law: str = "pd", saturation: str = "scale",
              plan_limit_scale: float | None = None, plan_mu: float | None = None,
              stick_margin: float | None = None, measure_window: float | None = None,
-             replan_after_approach: bool = False) -> dict:
+             replan_after_approach: bool = False, hold_in_sticking: bool = False) -> dict:
     """One loop run on a fresh station (see the module notes); never raises for a failed
     experiment or a refused plan (``completed`` False and ``failure``). With ``save_dir``
     the case is written there at once (``<friction>_<loop>_<label>.json``) with the first
@@ -74,7 +74,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     the executor's averaging hold at each measurement (``executor.measure_window``; None:
     0, the CAF's estimate), ``replan_after_approach`` the executor's
     ``executor.replan_after_approach`` (measure again after each move to a plan's start and
-    replan from there)."""
+    replan from there), ``hold_in_sticking`` the feedback's ``feedback.hold_in_sticking``
+    (its PD also holds r_f^B in the sticking phases)."""
     from hardware_sim.pinch.regrasp import run_regrasp, summarise
     from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
 
@@ -85,6 +86,7 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     scenario.random_seed = int(seed)
     scenario.feedback.law = feedback_law
     scenario.feedback.saturation = saturation
+    scenario.feedback.hold_in_sticking = bool(hold_in_sticking)
     scenario.feedback.validate("feedback")
     scenario.planning.limit_scale = plan_limit_scale
     scenario.planning.mu = plan_mu
@@ -107,6 +109,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
         out["feedback_saturation"] = saturation
     if replan_after_approach:
         out["replan_after_approach"] = True
+    if hold_in_sticking:
+        out["hold_in_sticking"] = True
     for name, value in (("plan_limit_scale", plan_limit_scale), ("plan_mu", plan_mu),
                         ("stick_margin", stick_margin), ("measure_window", measure_window)):
         if value is not None:
@@ -180,7 +184,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                   saturation: str = "scale", plan_limit_scale: float | None = None,
                   plan_mu: float | None = None, stick_margin: float | None = None,
                   measure_window: float | None = None,
-                  replan_after_approach: bool = False) -> list[dict]:
+                  replan_after_approach: bool = False,
+                  hold_in_sticking: bool = False) -> list[dict]:
     """Every (friction, loop, start) case; ``starts`` is a list of (label, r_init).
     Cases run on the local engine of :mod:`hardware_sim.common.engine` with ``workers``
     processes (1: in this process); a case whose worker fails twice is reported with its
@@ -190,7 +195,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
     ``planning.limit_scale`` (None: the planner's 0.9), ``plan_mu`` / ``stick_margin`` its
     ``planning.mu`` / ``planning.stick_margin``, ``measure_window`` the executor's
     ``executor.measure_window`` and ``replan_after_approach`` its
-    ``executor.replan_after_approach``, all checked first."""
+    ``executor.replan_after_approach``, ``hold_in_sticking`` the feedback's
+    ``feedback.hold_in_sticking``, all checked first."""
     from hardware_sim.pinch.scenario import ExecutorConfig, PlanningConfig, SlideFeedbackConfig
 
     SlideFeedbackConfig(law=feedback_law, saturation=saturation).validate("feedback")
@@ -218,7 +224,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                        saturation=saturation, plan_limit_scale=plan_limit_scale,
                        plan_mu=plan_mu, stick_margin=stick_margin,
                        measure_window=measure_window,
-                       replan_after_approach=replan_after_approach))
+                       replan_after_approach=replan_after_approach,
+                       hold_in_sticking=hold_in_sticking))
              for i, (mu, loop, label, r, s) in enumerate(cases)]
 
     def failed(task, error):

@@ -24,7 +24,9 @@ covers); ``--measure-window`` averages the raw motion-capture frames of that man
 at rest for every measurement between regrasps (``executor.measure_window``);
 ``--approach station`` moves to each plan's start at the executor's own speed instead of
 the grid's faster one; ``--replan-after-approach`` measures again after that move and
-plans from there when the grasp moved (``executor.replan_after_approach``). Exit
+plans from there when the grasp moved (``executor.replan_after_approach``);
+``--hold-in-sticking`` lets the feedback's PD hold r_f^B in the sticking phases too
+(``feedback.hold_in_sticking``). Exit
 code 0 when every case completed, 1 otherwise, 2 for bad input.
 """
 
@@ -90,6 +92,9 @@ def add_arguments(parser) -> None:
                         help="measure again after each move to a plan's start and replan "
                              "from there when the grasp moved (executor.replan_after_approach;"
                              " with --measure-window)")
+    parser.add_argument("--hold-in-sticking", action="store_true",
+                        help="the feedback's PD also holds r_f^B in the sticking phases "
+                             "before and after the slide (feedback.hold_in_sticking)")
     parser.add_argument("--out", default="out/loop_compare", metavar="DIR",
                         help="output folder (default out/loop_compare)")
 
@@ -168,7 +173,8 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                             plan_mu=args.plan_friction, stick_margin=args.stick_margin,
                             measure_window=args.measure_window,
                             fast_approach=args.approach == "fast",
-                            replan_after_approach=args.replan_after_approach)
+                            replan_after_approach=args.replan_after_approach,
+                            hold_in_sticking=args.hold_in_sticking)
     wall = time.perf_counter() - start
     files = ["summary.json"]
     traces = {}
@@ -189,6 +195,7 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                "starts": args.starts, "iterations": args.iterations, "seed": args.seed,
                "feedback_law": args.feedback_law, "measure_window": args.measure_window,
                "approach": args.approach, "replan_after_approach": args.replan_after_approach,
+               "hold_in_sticking": args.hold_in_sticking,
                "wall_time_s": wall,
                "table": table.splitlines(), "cases": results, "files": files}
     out.write_json("summary.json", summary)
