@@ -47,6 +47,7 @@ def test_two_workers_run_the_open_and_feedback_first_regrasps_in_case_order():
     (["--plan-friction", "0"], "--plan-friction = 0.0 breaks '0 < mu <= 5'"),
     (["--stick-margin", "0.95"], "--stick-margin = 0.95 breaks '0 <= M <= 0.9'"),
     (["--measure-window", "3"], "--measure-window = 3.0 breaks '0 <= S <= 2'"),
+    (["--stop-time", "-1"], "--stop-time = -1.0 breaks '0 <= S <= 2'"),
 ])
 def test_bad_input_is_refused_before_any_case_runs(argv, message, tmp_path, capsys):
     code = main(["loop-compare", "--out", str(tmp_path / "lc"), *argv])

@@ -60,7 +60,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
              feedback_law: str = "pd", saturation: str = "scale",
              plan_limit_scale: float | None = None, plan_mu: float | None = None,
              stick_margin: float | None = None, measure_window: float | None = None,
-             replan_after_approach: bool = False, hold_in_sticking: bool = False) -> dict:
+             replan_after_approach: bool = False, hold_in_sticking: bool = False,
+             stop_time: float | None = None) -> dict:
     """One loop run on a fresh station (see the module notes); never raises for a failed
     experiment or a refused plan (``completed`` False and ``failure``). With ``save_dir``
     the case is written there at once (``<friction>_<loop>_<label>.json``) with the first
@@ -75,7 +76,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     0, the CAF's estimate), ``replan_after_approach`` the executor's
     ``executor.replan_after_approach`` (measure again after each move to a plan's start and
     replan from there), ``hold_in_sticking`` the feedback's ``feedback.hold_in_sticking``
-    (its PD also holds r_f^B in the sticking phases)."""
+    (its PD also holds r_f^B in the sticking phases), ``stop_time`` its
+    ``feedback.stop_time`` (how long past the slide the feedback acts; None: 0.05 s)."""
     from hardware_sim.pinch.regrasp import run_regrasp, summarise
     from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
 
@@ -87,6 +89,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     scenario.feedback.law = feedback_law
     scenario.feedback.saturation = saturation
     scenario.feedback.hold_in_sticking = bool(hold_in_sticking)
+    if stop_time is not None:
+        scenario.feedback.stop_time = float(stop_time)
     scenario.feedback.validate("feedback")
     scenario.planning.limit_scale = plan_limit_scale
     scenario.planning.mu = plan_mu
@@ -111,6 +115,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
         out["replan_after_approach"] = True
     if hold_in_sticking:
         out["hold_in_sticking"] = True
+    if stop_time is not None:
+        out["feedback_stop_time"] = float(stop_time)
     for name, value in (("plan_limit_scale", plan_limit_scale), ("plan_mu", plan_mu),
                         ("stick_margin", stick_margin), ("measure_window", measure_window)):
         if value is not None:
@@ -185,7 +191,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                   plan_mu: float | None = None, stick_margin: float | None = None,
                   measure_window: float | None = None,
                   replan_after_approach: bool = False,
-                  hold_in_sticking: bool = False) -> list[dict]:
+                  hold_in_sticking: bool = False,
+                  stop_time: float | None = None) -> list[dict]:
     """Every (friction, loop, start) case; ``starts`` is a list of (label, r_init).
     Cases run on the local engine of :mod:`hardware_sim.common.engine` with ``workers``
     processes (1: in this process); a case whose worker fails twice is reported with its
@@ -196,10 +203,13 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
     ``planning.mu`` / ``planning.stick_margin``, ``measure_window`` the executor's
     ``executor.measure_window`` and ``replan_after_approach`` its
     ``executor.replan_after_approach``, ``hold_in_sticking`` the feedback's
-    ``feedback.hold_in_sticking``, all checked first."""
+    ``feedback.hold_in_sticking``, ``stop_time`` its ``feedback.stop_time``, all
+    checked first."""
     from hardware_sim.pinch.scenario import ExecutorConfig, PlanningConfig, SlideFeedbackConfig
 
-    SlideFeedbackConfig(law=feedback_law, saturation=saturation).validate("feedback")
+    SlideFeedbackConfig(law=feedback_law, saturation=saturation,
+                        **({} if stop_time is None else {"stop_time": stop_time})
+                        ).validate("feedback")
     PlanningConfig(limit_scale=plan_limit_scale, mu=plan_mu,
                    stick_margin=stick_margin).validate("planning")
     if measure_window is not None:
@@ -225,7 +235,7 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                        plan_mu=plan_mu, stick_margin=stick_margin,
                        measure_window=measure_window,
                        replan_after_approach=replan_after_approach,
-                       hold_in_sticking=hold_in_sticking))
+                       hold_in_sticking=hold_in_sticking, stop_time=stop_time))
              for i, (mu, loop, label, r, s) in enumerate(cases)]
 
     def failed(task, error):

@@ -26,7 +26,8 @@ at rest for every measurement between regrasps (``executor.measure_window``);
 the grid's faster one; ``--replan-after-approach`` measures again after that move and
 plans from there when the grasp moved (``executor.replan_after_approach``);
 ``--hold-in-sticking`` lets the feedback's PD hold r_f^B in the sticking phases too
-(``feedback.hold_in_sticking``). Exit
+(``feedback.hold_in_sticking``) and ``--stop-time`` sets how long past the slide the
+feedback acts (``feedback.stop_time``). Exit
 code 0 when every case completed, 1 otherwise, 2 for bad input.
 """
 
@@ -95,6 +96,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--hold-in-sticking", action="store_true",
                         help="the feedback's PD also holds r_f^B in the sticking phases "
                              "before and after the slide (feedback.hold_in_sticking)")
+    parser.add_argument("--stop-time", type=float, default=None, metavar="S",
+                        help="how long past the planned slide the feedback acts "
+                             "(feedback.stop_time; default 0.05 s)")
     parser.add_argument("--out", default="out/loop_compare", metavar="DIR",
                         help="output folder (default out/loop_compare)")
 
@@ -143,6 +147,9 @@ def run(args) -> int:
     margin = args.stick_margin
     if margin is not None and not (math.isfinite(margin) and 0 <= margin <= 0.9):
         raise ValueError(f"--stick-margin = {margin} breaks '0 <= M <= 0.9'")
+    stop = args.stop_time
+    if stop is not None and not (math.isfinite(stop) and 0 <= stop <= MAX_WINDOW):
+        raise ValueError(f"--stop-time = {stop} breaks '0 <= S <= {MAX_WINDOW:g}'")
     window = args.measure_window
     if window is not None and not (math.isfinite(window) and 0 <= window <= MAX_WINDOW):
         raise ValueError(f"--measure-window = {window} breaks '0 <= S <= {MAX_WINDOW:g}'")
@@ -174,7 +181,8 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                             measure_window=args.measure_window,
                             fast_approach=args.approach == "fast",
                             replan_after_approach=args.replan_after_approach,
-                            hold_in_sticking=args.hold_in_sticking)
+                            hold_in_sticking=args.hold_in_sticking,
+                            stop_time=args.stop_time)
     wall = time.perf_counter() - start
     files = ["summary.json"]
     traces = {}
@@ -195,7 +203,7 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                "starts": args.starts, "iterations": args.iterations, "seed": args.seed,
                "feedback_law": args.feedback_law, "measure_window": args.measure_window,
                "approach": args.approach, "replan_after_approach": args.replan_after_approach,
-               "hold_in_sticking": args.hold_in_sticking,
+               "hold_in_sticking": args.hold_in_sticking, "stop_time": args.stop_time,
                "wall_time_s": wall,
                "table": table.splitlines(), "cases": results, "files": files}
     out.write_json("summary.json", summary)
