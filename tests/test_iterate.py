@@ -319,3 +319,31 @@ def test_the_loop_keeps_the_plan_when_the_move_did_not_shift_the_grasp():
     row = report.summary()["iterations"][0]
     assert row["replanned_after_approach"] is False
     assert len(row["approach_shift_mm_mm_deg"]) == 3
+
+
+def test_a_grasp_lost_in_the_move_to_the_start_is_not_measured_again():
+    class Losing(_CreepingExecutor):
+        grasp_lost = None
+        calls: list = []
+
+        def approach(self, plan):
+            self.calls.append("approach")
+            self.grasp_lost = (0.1, "the object left the grasp in the move")
+            return super().approach(plan)
+
+        def measure_relative_pose(self):
+            self.calls.append("measure")
+            return super().measure_relative_pose()
+
+        def execute(self, plan):
+            self.calls.append("execute")
+            return super().execute(plan)
+
+    executor = Losing(THESIS_INIT, creep=np.zeros(3), config=AnalyticExecutorConfig(seed=0))
+    report = iterate_regrasp(executor, THESIS_GOAL, iterations=1,
+                             replan_after_approach=(1e-4, math.radians(0.1)))
+    # No measurement between the move and the execution (the station's would raise); the
+    # plan goes to the executor as made, which reports the lost grasp itself.
+    assert executor.calls[:3] == ["measure", "approach", "execute"], executor.calls
+    record = report.records[0]
+    assert record.approach_shift is None and not record.replanned_after_approach

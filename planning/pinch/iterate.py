@@ -254,10 +254,12 @@ def iterate_regrasp(
         try:
             if replan_after_approach is not None and approach is not None:
                 approach(plan)
-                try:
-                    r_now = np.asarray(executor.measure_relative_pose(), float)
-                except MeasurementUnavailable:
-                    r_now = None  # no fresh vision at the start: run the plan as made
+                r_now = None
+                if getattr(executor, "grasp_lost", None) is None:  # else execute reports it
+                    try:
+                        r_now = np.asarray(executor.measure_relative_pose(), float)
+                    except MeasurementUnavailable:
+                        pass  # no fresh vision at the start: run the plan as made
                 if r_now is not None:
                     shift = r_now - r_meas
                 if shift is not None and (
