@@ -98,6 +98,7 @@ def test_unknown_scenario_name_lists_the_names():
     ("{initial: {elbow: 0}}", "initial.elbow"),
     ("{filter: {period: 0.0025}}", "filter.period"),
     ("{executor: {measure_window: -0.1}}", "executor.measure_window"),
+    ("{planning: {torsion_scale: 0.0}}", "planning.torsion_scale"),
 ])
 def test_out_of_range_values_name_the_field(text, name):
     with pytest.raises(ValueError, match=name.replace(".", r"\.")):
@@ -157,3 +158,14 @@ def test_the_scenario_evaluator_reaches_the_station_planner(monkeypatch):
         regrasp.run_regrasp(scenario=scenario, iterations=1)
     assert seen["params"].mu == 0.2
     assert (seen["config"].stick_margin, seen["config"].limit_scale) == (0.35, 0.7)
+
+
+def test_planning_section_scales_the_planners_frictional_moment():
+    from drake_slide.params import PinchGraspParams
+
+    default = PinchGraspParams()
+    params = load_scenario(scenario_text="{planning: {torsion_scale: 0.75}}"
+                           ).planning.planner_params()
+    assert params.moment_constant == pytest.approx(0.75 * default.moment_constant)
+    assert params.mu == default.mu
+    assert load_scenario().planning.planner_params() is None

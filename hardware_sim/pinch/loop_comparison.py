@@ -61,7 +61,7 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
              plan_limit_scale: float | None = None, plan_mu: float | None = None,
              stick_margin: float | None = None, measure_window: float | None = None,
              replan_after_approach: bool = False, hold_in_sticking: bool = False,
-             stop_time: float | None = None) -> dict:
+             stop_time: float | None = None, torsion_scale: float | None = None) -> dict:
     """One loop run on a fresh station (see the module notes); never raises for a failed
     experiment or a refused plan (``completed`` False and ``failure``). With ``save_dir``
     the case is written there at once (``<friction>_<loop>_<label>.json``) with the first
@@ -77,7 +77,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     ``executor.replan_after_approach`` (measure again after each move to a plan's start and
     replan from there), ``hold_in_sticking`` the feedback's ``feedback.hold_in_sticking``
     (its PD also holds r_f^B in the sticking phases), ``stop_time`` its
-    ``feedback.stop_time`` (how long past the slide the feedback acts; None: 0.05 s)."""
+    ``feedback.stop_time`` (how long past the slide the feedback acts; None: 0.05 s),
+    ``torsion_scale`` the planner's ``planning.torsion_scale``."""
     from hardware_sim.pinch.regrasp import run_regrasp, summarise
     from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
 
@@ -95,6 +96,7 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     scenario.planning.limit_scale = plan_limit_scale
     scenario.planning.mu = plan_mu
     scenario.planning.stick_margin = stick_margin
+    scenario.planning.torsion_scale = torsion_scale
     scenario.planning.validate("planning")
     if measure_window is not None:
         scenario.executor.measure_window = float(measure_window)
@@ -118,7 +120,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     if stop_time is not None:
         out["feedback_stop_time"] = float(stop_time)
     for name, value in (("plan_limit_scale", plan_limit_scale), ("plan_mu", plan_mu),
-                        ("stick_margin", stick_margin), ("measure_window", measure_window)):
+                        ("stick_margin", stick_margin), ("measure_window", measure_window),
+                        ("plan_torsion_scale", torsion_scale)):
         if value is not None:
             out[name] = float(value)
     try:
@@ -192,7 +195,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                   measure_window: float | None = None,
                   replan_after_approach: bool = False,
                   hold_in_sticking: bool = False,
-                  stop_time: float | None = None) -> list[dict]:
+                  stop_time: float | None = None,
+                  torsion_scale: float | None = None) -> list[dict]:
     """Every (friction, loop, start) case; ``starts`` is a list of (label, r_init).
     Cases run on the local engine of :mod:`hardware_sim.common.engine` with ``workers``
     processes (1: in this process); a case whose worker fails twice is reported with its
@@ -203,15 +207,15 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
     ``planning.mu`` / ``planning.stick_margin``, ``measure_window`` the executor's
     ``executor.measure_window`` and ``replan_after_approach`` its
     ``executor.replan_after_approach``, ``hold_in_sticking`` the feedback's
-    ``feedback.hold_in_sticking``, ``stop_time`` its ``feedback.stop_time``, all
-    checked first."""
+    ``feedback.hold_in_sticking``, ``stop_time`` its ``feedback.stop_time``,
+    ``torsion_scale`` the planner's ``planning.torsion_scale``, all checked first."""
     from hardware_sim.pinch.scenario import ExecutorConfig, PlanningConfig, SlideFeedbackConfig
 
     SlideFeedbackConfig(law=feedback_law, saturation=saturation,
                         **({} if stop_time is None else {"stop_time": stop_time})
                         ).validate("feedback")
-    PlanningConfig(limit_scale=plan_limit_scale, mu=plan_mu,
-                   stick_margin=stick_margin).validate("planning")
+    PlanningConfig(limit_scale=plan_limit_scale, mu=plan_mu, stick_margin=stick_margin,
+                   torsion_scale=torsion_scale).validate("planning")
     if measure_window is not None:
         ExecutorConfig(measure_window=measure_window).validate("executor")
     from hardware_sim.common.engine import Engine, Task, run_tasks
@@ -235,7 +239,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                        plan_mu=plan_mu, stick_margin=stick_margin,
                        measure_window=measure_window,
                        replan_after_approach=replan_after_approach,
-                       hold_in_sticking=hold_in_sticking, stop_time=stop_time))
+                       hold_in_sticking=hold_in_sticking, stop_time=stop_time,
+                       torsion_scale=torsion_scale))
              for i, (mu, loop, label, r, s) in enumerate(cases)]
 
     def failed(task, error):

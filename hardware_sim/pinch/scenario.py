@@ -363,8 +363,14 @@ class PlanningConfig:
     # one plan covers (README, issue 14) [-].
     mu: float | None = None
     stick_margin: float | None = None
+    # The planner's maximum frictional moment scaled by this (PinchGraspParams
+    # .moment_constant x torsion_scale; None: 1): the model rotates ~28 % less than the
+    # station's pads at equal friction (README, "How good is the analytic model?") [-].
+    torsion_scale: float | None = None
 
     def validate(self, path: str) -> None:
+        if self.torsion_scale is not None:
+            check_in_range(f"{path}.torsion_scale", self.torsion_scale, 0.1, 10.0)
         if self.limit_scale is not None:
             check_in_range(f"{path}.limit_scale", self.limit_scale, 0.1, 1.0)
         if self.mu is not None:
@@ -392,11 +398,17 @@ class PlanningConfig:
 
     def planner_params(self):
         """The planner's PinchGraspParams (None for the default prior)."""
-        if self.mu is None:
+        if self.mu is None and self.torsion_scale is None:
             return None
         from drake_slide.params import PinchGraspParams
 
-        return PinchGraspParams(mu=float(self.mu))
+        params = PinchGraspParams()
+        changes = {}
+        if self.mu is not None:
+            changes["mu"] = float(self.mu)
+        if self.torsion_scale is not None:
+            changes["moment_constant"] = params.moment_constant * float(self.torsion_scale)
+        return dataclasses.replace(params, **changes)
 
 
 @dataclasses.dataclass

@@ -27,7 +27,8 @@ the grid's faster one; ``--replan-after-approach`` measures again after that mov
 plans from there when the grasp moved (``executor.replan_after_approach``);
 ``--hold-in-sticking`` lets the feedback's PD hold r_f^B in the sticking phases too
 (``feedback.hold_in_sticking``) and ``--stop-time`` sets how long past the slide the
-feedback acts (``feedback.stop_time``). Exit
+feedback acts (``feedback.stop_time``); ``--plan-torsion-scale`` scales the planner's
+maximum frictional moment (``planning.torsion_scale``). Exit
 code 0 when every case completed, 1 otherwise, 2 for bad input.
 """
 
@@ -99,6 +100,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--stop-time", type=float, default=None, metavar="S",
                         help="how long past the planned slide the feedback acts "
                              "(feedback.stop_time; default 0.05 s)")
+    parser.add_argument("--plan-torsion-scale", type=float, default=None, metavar="S",
+                        help="the planner's maximum frictional moment times S "
+                             "(planning.torsion_scale, 0.1-10; default 1)")
     parser.add_argument("--out", default="out/loop_compare", metavar="DIR",
                         help="output folder (default out/loop_compare)")
 
@@ -147,6 +151,9 @@ def run(args) -> int:
     margin = args.stick_margin
     if margin is not None and not (math.isfinite(margin) and 0 <= margin <= 0.9):
         raise ValueError(f"--stick-margin = {margin} breaks '0 <= M <= 0.9'")
+    torsion = args.plan_torsion_scale
+    if torsion is not None and not (math.isfinite(torsion) and 0.1 <= torsion <= 10):
+        raise ValueError(f"--plan-torsion-scale = {torsion} breaks '0.1 <= S <= 10'")
     stop = args.stop_time
     if stop is not None and not (math.isfinite(stop) and 0 <= stop <= MAX_WINDOW):
         raise ValueError(f"--stop-time = {stop} breaks '0 <= S <= {MAX_WINDOW:g}'")
@@ -182,7 +189,8 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                             fast_approach=args.approach == "fast",
                             replan_after_approach=args.replan_after_approach,
                             hold_in_sticking=args.hold_in_sticking,
-                            stop_time=args.stop_time)
+                            stop_time=args.stop_time,
+                            torsion_scale=args.plan_torsion_scale)
     wall = time.perf_counter() - start
     files = ["summary.json"]
     traces = {}
@@ -204,6 +212,7 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                "feedback_law": args.feedback_law, "measure_window": args.measure_window,
                "approach": args.approach, "replan_after_approach": args.replan_after_approach,
                "hold_in_sticking": args.hold_in_sticking, "stop_time": args.stop_time,
+               "plan_torsion_scale": args.plan_torsion_scale,
                "wall_time_s": wall,
                "table": table.splitlines(), "cases": results, "files": files}
     out.write_json("summary.json", summary)

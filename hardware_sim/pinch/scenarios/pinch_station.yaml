@@ -164,3 +164,4 @@ OneOfEverything:
     limit_scale: 0.8
     mu: 0.17
     stick_margin: 0.2
+    torsion_scale: 0.8
