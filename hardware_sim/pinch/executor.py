@@ -173,8 +173,7 @@ class StationExecutor:
         The angle is continuous with the previous measurement (not wrapped).
         """
         if self._lost is not None:
-            raise RuntimeError(f"no object in the grasp: it left at t = {self._lost[0]:.3f} s "
-                               f"({self._lost[1]})")
+            raise self._lost_error()
         if self.scenario.executor.measure_window > 0.0:
             averaged = self._averaged_measurement(self.scenario.executor.measure_window)
             if averaged is not None:
@@ -225,8 +224,7 @@ class StationExecutor:
         t_end = self.time + window
         while self.time < t_end - 1e-12:
             if not self._advance(min(self.time + step, t_end)):
-                raise RuntimeError(f"no object in the grasp: it left at t = "
-                                   f"{self._lost[0]:.3f} s ({self._lost[1]})")
+                raise self._lost_error()
             estimate = self._estimate()
             index = estimate[ESTIMATE_LAYOUT["raw_index"]]
             pose = estimate[ESTIMATE_LAYOUT["raw_pose"]]
@@ -245,6 +243,10 @@ class StationExecutor:
         self._last_measured = r.copy()
         self.last_averaged_frames = len(frames)
         return r
+
+    def _lost_error(self) -> RuntimeError:
+        return RuntimeError(f"no object in the grasp: it left at t = {self._lost[0]:.3f} s "
+                            f"({self._lost[1]})")
 
     def true_relative_pose(self) -> np.ndarray:
         """Ground-truth r_f^B now (simulation only) [m, m, rad]."""
@@ -265,14 +267,7 @@ class StationExecutor:
             return self._failed_before(plan, wall_start)
         config = self.scenario.executor
         joint_q = plan.joint_q
-        q_start = planar_wam_positions(joint_q.value(joint_q.start_time())[:, 0])
-        hold = planar_wam_positions(np.zeros(3))
-        approach = minimum_jerk_duration(q_start - self._command,
-                                         max_velocity=config.approach_max_velocity,
-                                         max_acceleration=config.approach_max_acceleration)
-        t_begin = self.time
-        reference = joint_reference(t0=t_begin, q_now=self._command, q_start=q_start,
-                                    approach_duration=approach, joint_q=joint_q, hold=hold)
+        reference, t_begin, approach = self._move_then(plan, joint_q)
         t_plan0 = t_begin + approach
         duration = joint_q.end_time() - joint_q.start_time()
         self.check_clearance(plan, reference, t_begin=t_begin, t_plan0=t_plan0)
@@ -323,18 +318,10 @@ class StationExecutor:
         if self._lost is not None:
             return 0.0
         config = self.scenario.executor
-        joint_q = plan.joint_q
-        q_plan = joint_q.value(joint_q.start_time())[:, 0]
-        q_start = planar_wam_positions(q_plan)
-        duration = minimum_jerk_duration(q_start - self._command,
-                                         max_velocity=config.approach_max_velocity,
-                                         max_acceleration=config.approach_max_acceleration)
-        t_begin = self.time
+        q_plan = plan.joint_q.value(plan.joint_q.start_time())[:, 0]
         at_start = PiecewisePolynomial.ZeroOrderHold([0.0, config.settle_time + 1e-3],
                                                      np.column_stack([q_plan, q_plan]))
-        reference = joint_reference(t0=t_begin, q_now=self._command, q_start=q_start,
-                                    approach_duration=duration, joint_q=at_start,
-                                    hold=planar_wam_positions(np.zeros(3)))
+        reference, t_begin, duration = self._move_then(plan, at_start)
         self.check_clearance(plan, reference, t_begin=t_begin, t_plan0=t_begin + duration)
         if self.station.feedback is None:
             self.station.controller.set_reference(reference)
@@ -343,6 +330,21 @@ class StationExecutor:
         self._advance(t_begin + duration + config.settle_time)
         self._command = reference.value(reference.end_time())[:, 0]
         return duration
+
+    def _move_then(self, plan: DynamicRegraspPlan, tail):
+        """(reference, its start time, the move's duration): from the command in force, the
+        minimum-jerk move to ``plan``'s start configuration, then ``tail`` (WAM joints 1, 4,
+        6) with the other joints held."""
+        config = self.scenario.executor
+        q_start = planar_wam_positions(plan.joint_q.value(plan.joint_q.start_time())[:, 0])
+        move = minimum_jerk_duration(q_start - self._command,
+                                     max_velocity=config.approach_max_velocity,
+                                     max_acceleration=config.approach_max_acceleration)
+        t_begin = self.time
+        reference = joint_reference(t0=t_begin, q_now=self._command, q_start=q_start,
+                                    approach_duration=move, joint_q=tail,
+                                    hold=planar_wam_positions(np.zeros(3)))
+        return reference, t_begin, move
 
     def check_clearance(self, plan: DynamicRegraspPlan, reference, *, t_begin: float,
                         t_plan0: float) -> float:
