@@ -49,6 +49,8 @@ def test_two_workers_run_the_open_and_feedback_first_regrasps_in_case_order():
     (["--measure-window", "3"], "--measure-window = 3.0 breaks '0 <= S <= 2'"),
     (["--stop-time", "-1"], "--stop-time = -1.0 breaks '0 <= S <= 2'"),
     (["--plan-torsion-scale", "0"], "--plan-torsion-scale = 0.0 breaks '0.1 <= S <= 10'"),
+    (["--plan-position-margin", "1.5"],
+     "--plan-position-margin = 1.5 breaks '0 <= RAD <= 1'"),
 ])
 def test_bad_input_is_refused_before_any_case_runs(argv, message, tmp_path, capsys):
     code = main(["loop-compare", "--out", str(tmp_path / "lc"), *argv])

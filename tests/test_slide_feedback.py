@@ -201,6 +201,117 @@ def test_stale_estimate_falls_back_to_the_open_loop_plan(use_raw_vision):
                   <= np.abs(x[FEEDBACK_STATE["dqd"]]) / 12.0 + 1e-12)
 
 
+def test_ramp_stop_brakes_the_correction_at_a_constant_deceleration_by_its_time():
+    # feedback.stop_profile: ramp. After the window (slide end + stop_time) the
+    # correction's rate falls linearly to zero over 1 / decay_frequency (at most to the
+    # plan's end + stop_ramp_after_end): the exponential's stopping distance at half its
+    # peak deceleration, 2 decay_frequency |rate| at once (which slipped the sticking
+    # grasp, issue 14).
+    r_est = R_PLAN - np.array([0.0, 0.003, 0.0])
+    plan_end, after = 0.45, 0.08
+    runs = {}
+    for profile in ("exponential", "ramp"):
+        arm = exact_arm3r()
+        q0 = planar_wam_positions(Q146)
+        system = SlideFeedback(arm=arm, config=SlideFeedbackConfig(
+            enabled=True, stop_profile=profile, stop_ramp_after_end=after),
+            period=PERIOD, q0=q0)
+        t_plan = np.array([0.0, 1.0])
+        system.set_plan(hold_trajectory(q0), r_f_B=hermite(
+            t_plan, np.tile(R_PLAN, (2, 1)), np.zeros((2, 3))), t_plan0=0.0, slide=SLIDE,
+            end=plan_end)
+        x = np.zeros(STATE_SIZE)
+        rows = []
+        for k in range(int(0.45 / PERIOD)):
+            t = SLIDE[0] + 0.01 + k * PERIOD
+            x = system.step(t, x, *_inputs(arm, t, r_est))
+            rows.append((t, *x[FEEDBACK_STATE["dqd"]], *x[FEEDBACK_STATE["u"]]))
+        runs[profile] = np.array(rows)
+    window_end = SLIDE[1] + SlideFeedbackConfig().stop_time
+    t_rest = min(window_end + 1.0 / 6.0, plan_end + after)  # decay_frequency 6 rad/s
+    assert t_rest < plan_end + after  # the distance cap acts here (the plan's end later)
+    for profile, rows in runs.items():
+        t, dqd, u = rows[:, 0], rows[:, 1:4], rows[:, 4:7]
+        first = int(np.argmax(t > window_end + 1e-12))
+        rate0 = dqd[first - 1]
+        assert np.abs(rate0).max() > 1e-3, "the slide built no correction rate"
+        after_window = slice(first, None)
+        peak = np.abs(u[after_window]).max(axis=0)
+        if profile == "exponential":
+            np.testing.assert_allclose(u[first], -12.0 * rate0, rtol=1e-9)
+            exp_peak = peak
+            continue
+        # The ramp: u = -rate0 / (t_rest - t_first) on every tick until t_rest.
+        braking = (t > window_end + 1e-12) & (t < t_rest - PERIOD - 1e-12)
+        expected = -rate0 / (t_rest - t[first])
+        np.testing.assert_allclose(u[braking], np.tile(expected, (braking.sum(), 1)),
+                                   rtol=1e-6, atol=1e-12)
+        # the rate is zero from t_rest on, and the peak is the constant one
+        np.testing.assert_allclose(dqd[t >= t_rest - 1e-12], 0.0, atol=1e-12)
+        np.testing.assert_allclose(peak, np.abs(expected), rtol=1e-6)
+        np.testing.assert_allclose(exp_peak / peak, 12.0 * (t_rest - t[first]), rtol=1e-6)
+        assert np.all(peak < 0.55 * exp_peak), (peak, exp_peak)
+        # the same stopping distance as the exponential's, rate0 / 12 (to the tick)
+        dq_added = np.sum(dqd[first:], axis=0) * PERIOD
+        np.testing.assert_allclose(dq_added, rate0 / 12.0, rtol=0.03)
+    # the ramp is refused past the executor's settle time (the result is measured then)
+    from hardware_sim.pinch.scenario import load_scenario
+
+    with pytest.raises(ValueError, match="feedback.stop_ramp_after_end = 0.2 s breaks "
+                                         "'< executor.settle_time = 0.1 s'"):
+        load_scenario(scenario_text="{feedback: {stop_profile: ramp, "
+                                    "stop_ramp_after_end: 0.2}}")
+    with pytest.raises(ValueError, match="feedback.stop_profile = 'linear' breaks"):
+        SlideFeedbackConfig(stop_profile="linear").validate("feedback")
+
+
+@pytest.mark.parametrize("profile", ["exponential", "ramp"])
+def test_the_correction_is_braked_short_of_a_joint_stop(profile):
+    # After a slide the correction's offset is kept, so it adds to wherever the plan ends:
+    # a rate toward joint 6's stop (-1.6 rad) with a plan ending 0.1 rad from it must be
+    # braked (counted) so the joint stays _POSITION_MARGIN inside; far from the stops the
+    # same state is braked exactly as the profile says, and nothing is counted.
+    from hardware_sim.pinch.slide_feedback import _POSITION_MARGIN
+
+    limits = ArmLimits()
+    results = {}
+    for q6, guard in ((-1.50, True), (0.0, True), (-1.50, False)):
+        arm = exact_arm3r()
+        q146 = np.array([Q146[0], Q146[1], q6])
+        q0 = planar_wam_positions(q146)
+        system = SlideFeedback(arm=arm, config=SlideFeedbackConfig(
+            enabled=True, stop_profile=profile, joint_stop_guard=guard), period=PERIOD,
+            q0=q0)
+        t_plan = np.array([0.0, 1.0])
+        system.set_plan(hold_trajectory(q0), r_f_B=hermite(
+            t_plan, np.tile(R_PLAN, (2, 1)), np.zeros((2, 3))), t_plan0=0.0, slide=SLIDE,
+            end=0.6)
+        x = np.zeros(STATE_SIZE)
+        x[FEEDBACK_STATE["dqd"]] = [0.0, 0.0, -1.0]  # toward the stop, after the window
+        x[FEEDBACK_STATE["plan_id"]] = system._plan_id
+        total, us = [], []
+        t0 = SLIDE[1] + 0.1
+        for k in range(int(0.5 / PERIOD)):
+            t = t0 + k * PERIOD
+            x = system.step(t, x, *_inputs(arm, t, R_PLAN))
+            total.append(q6 + x[FEEDBACK_STATE["dq"]][2])
+            us.append(x[FEEDBACK_STATE["u"]][2])
+        results[q6, guard] = (np.array(total), np.array(us),
+                              int(x[FEEDBACK_STATE["ticks_position_limited"]]))
+    total, us, count = results[-1.50, True]
+    assert count > 0
+    assert total.min() >= limits.position_min[2] + _POSITION_MARGIN - 1e-3, total.min()
+    assert np.abs(us).max() <= limits.acceleration_max[2] + 1e-9  # at most Table 4.1
+    off_total, _, off_count = results[-1.50, False]  # joint_stop_guard: false
+    assert off_count == 0 and off_total.min() < limits.position_min[2] + _POSITION_MARGIN
+    far_total, far_us, far_count = results[0.0, True]
+    assert far_count == 0
+    # unguarded the same rate travels farther than the 0.05 rad of room (ramp 0.058 rad)
+    assert far_total.min() < -0.055
+    if profile == "exponential":
+        assert far_us[0] == pytest.approx(12.0)  # -2 decay_frequency x the rate
+
+
 def test_bad_config_is_refused():
     with pytest.raises(ValueError, match="natural_frequency"):
         SlideFeedbackConfig(natural_frequency=-1.0).validate("feedback")

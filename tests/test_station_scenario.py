@@ -99,6 +99,9 @@ def test_unknown_scenario_name_lists_the_names():
     ("{filter: {period: 0.0025}}", "filter.period"),
     ("{executor: {measure_window: -0.1}}", "executor.measure_window"),
     ("{planning: {torsion_scale: 0.0}}", "planning.torsion_scale"),
+    ("{planning: {position_margin: 1.5}}", "planning.position_margin"),
+    ("{feedback: {stop_profile: linear}}", "feedback.stop_profile"),
+    ("{feedback: {stop_ramp_after_end: -0.01}}", "feedback.stop_ramp_after_end"),
 ])
 def test_out_of_range_values_name_the_field(text, name):
     with pytest.raises(ValueError, match=name.replace(".", r"\.")):
@@ -120,6 +123,9 @@ def test_planning_section_chooses_the_planner_evaluator():
 def test_planning_section_sets_the_plans_share_of_the_rate_limits():
     config = load_scenario(scenario_text="{planning: {limit_scale: 0.7}}").planning.planner_config()
     assert config.limit_scale == 0.7 and config.evaluator == "dual"
+    config = load_scenario(scenario_text="{planning: {position_margin: 0.3}}"
+                           ).planning.planner_config()
+    assert config.position_margin == 0.3 and config.limit_scale == 0.9  # the others kept
     scenario = load_scenario(scenario_text="{planning: {mu: 0.2, stick_margin: 0.35}}")
     assert scenario.planning.planner_config().stick_margin == 0.35
     assert scenario.planning.planner_params().mu == 0.2

@@ -299,7 +299,9 @@ class StationExecutor:
                 fallbacks=after["fallbacks"] - counters_before["fallbacks"],
                 max_error_xy=after["max_error_xy"],
                 max_correction_xy=after["max_correction_xy"],
-                rate_hz=1.0 / feedback.period, law=feedback.config.law)
+                rate_hz=1.0 / feedback.period, law=feedback.config.law,
+                ticks_position_limited=(after["ticks_position_limited"]
+                                        - counters_before["ticks_position_limited"]))
         self.results.append(result)
         return result
 

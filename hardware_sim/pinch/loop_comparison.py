@@ -61,7 +61,9 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
              plan_limit_scale: float | None = None, plan_mu: float | None = None,
              stick_margin: float | None = None, measure_window: float | None = None,
              replan_after_approach: bool = False, hold_in_sticking: bool = False,
-             stop_time: float | None = None, torsion_scale: float | None = None) -> dict:
+             stop_time: float | None = None, torsion_scale: float | None = None,
+             stop_profile: str = "exponential",
+             position_margin: float | None = None, joint_stop_guard: bool = True) -> dict:
     """One loop run on a fresh station (see the module notes); never raises for a failed
     experiment or a refused plan (``completed`` False and ``failure``). With ``save_dir``
     the case is written there at once (``<friction>_<loop>_<label>.json``) with the first
@@ -78,7 +80,10 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     replan from there), ``hold_in_sticking`` the feedback's ``feedback.hold_in_sticking``
     (its PD also holds r_f^B in the sticking phases), ``stop_time`` its
     ``feedback.stop_time`` (how long past the slide the feedback acts; None: 0.05 s),
-    ``torsion_scale`` the planner's ``planning.torsion_scale``."""
+    ``torsion_scale`` the planner's ``planning.torsion_scale``, ``stop_profile`` the
+    feedback's ``feedback.stop_profile`` (how the correction is braked after its window),
+    ``position_margin`` the plans' ``planning.position_margin`` (room at the joint stops),
+    ``joint_stop_guard`` the feedback's ``feedback.joint_stop_guard``."""
     from hardware_sim.pinch.regrasp import run_regrasp, summarise
     from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
 
@@ -92,11 +97,14 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     scenario.feedback.hold_in_sticking = bool(hold_in_sticking)
     if stop_time is not None:
         scenario.feedback.stop_time = float(stop_time)
+    scenario.feedback.stop_profile = stop_profile
+    scenario.feedback.joint_stop_guard = bool(joint_stop_guard)
     scenario.feedback.validate("feedback")
     scenario.planning.limit_scale = plan_limit_scale
     scenario.planning.mu = plan_mu
     scenario.planning.stick_margin = stick_margin
     scenario.planning.torsion_scale = torsion_scale
+    scenario.planning.position_margin = position_margin
     scenario.planning.validate("planning")
     if measure_window is not None:
         scenario.executor.measure_window = float(measure_window)
@@ -119,9 +127,14 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
         out["hold_in_sticking"] = True
     if stop_time is not None:
         out["feedback_stop_time"] = float(stop_time)
+    if stop_profile != "exponential":
+        out["feedback_stop_profile"] = stop_profile
+    if not joint_stop_guard:
+        out["joint_stop_guard"] = False
     for name, value in (("plan_limit_scale", plan_limit_scale), ("plan_mu", plan_mu),
                         ("stick_margin", stick_margin), ("measure_window", measure_window),
-                        ("plan_torsion_scale", torsion_scale)):
+                        ("plan_torsion_scale", torsion_scale),
+                        ("plan_position_margin", position_margin)):
         if value is not None:
             out[name] = float(value)
     try:
@@ -196,7 +209,10 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                   replan_after_approach: bool = False,
                   hold_in_sticking: bool = False,
                   stop_time: float | None = None,
-                  torsion_scale: float | None = None) -> list[dict]:
+                  torsion_scale: float | None = None,
+                  stop_profile: str = "exponential",
+                  position_margin: float | None = None,
+                  joint_stop_guard: bool = True) -> list[dict]:
     """Every (friction, loop, start) case; ``starts`` is a list of (label, r_init).
     Cases run on the local engine of :mod:`hardware_sim.common.engine` with ``workers``
     processes (1: in this process); a case whose worker fails twice is reported with its
@@ -208,14 +224,18 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
     ``executor.measure_window`` and ``replan_after_approach`` its
     ``executor.replan_after_approach``, ``hold_in_sticking`` the feedback's
     ``feedback.hold_in_sticking``, ``stop_time`` its ``feedback.stop_time``,
-    ``torsion_scale`` the planner's ``planning.torsion_scale``, all checked first."""
+    ``torsion_scale`` the planner's ``planning.torsion_scale``, ``stop_profile`` the
+    feedback's ``feedback.stop_profile``, ``position_margin`` the plans'
+    ``planning.position_margin``, ``joint_stop_guard`` the feedback's
+    ``feedback.joint_stop_guard``, all checked first."""
     from hardware_sim.pinch.scenario import ExecutorConfig, PlanningConfig, SlideFeedbackConfig
 
-    SlideFeedbackConfig(law=feedback_law, saturation=saturation,
+    SlideFeedbackConfig(law=feedback_law, saturation=saturation, stop_profile=stop_profile,
                         **({} if stop_time is None else {"stop_time": stop_time})
                         ).validate("feedback")
     PlanningConfig(limit_scale=plan_limit_scale, mu=plan_mu, stick_margin=stick_margin,
-                   torsion_scale=torsion_scale).validate("planning")
+                   torsion_scale=torsion_scale,
+                   position_margin=position_margin).validate("planning")
     if measure_window is not None:
         ExecutorConfig(measure_window=measure_window).validate("executor")
     from hardware_sim.common.engine import Engine, Task, run_tasks
@@ -240,7 +260,9 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                        measure_window=measure_window,
                        replan_after_approach=replan_after_approach,
                        hold_in_sticking=hold_in_sticking, stop_time=stop_time,
-                       torsion_scale=torsion_scale))
+                       torsion_scale=torsion_scale, stop_profile=stop_profile,
+                       position_margin=position_margin,
+                       joint_stop_guard=joint_stop_guard))
              for i, (mu, loop, label, r, s) in enumerate(cases)]
 
     def failed(task, error):

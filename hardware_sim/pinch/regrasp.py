@@ -374,6 +374,8 @@ def format_table(summary: dict) -> str:
                 parts.append(f"feedback ({fb.get('law', 'pd')}) {fb['ticks_active']} ticks at "
                              f"{fb['rate_hz']:.0f} Hz, "
                              f"{fb['ticks_saturated']} saturated, {fb['ticks_stale']} stale"
+                             + (f", {fb['ticks_position_limited']} braked short of a joint "
+                                "stop" if fb.get("ticks_position_limited") else "")
                              + (" (fell back to open loop)" if fb["fell_back_to_open_loop"]
                                 else ""))
             lines.append(f"{row['iteration']:>4}  " + "; ".join(parts))

@@ -322,6 +322,20 @@ class SlideFeedbackConfig:
     # The length that weighs the hand's angular acceleration against its linear one in
     # "task" saturation [m].
     saturation_length: float = 0.12
+    # How the correction's rate is brought to rest after the window: "exponential" (damped
+    # at 2 decay_frequency: its largest deceleration, 2 decay_frequency times the rate,
+    # comes first, on top of the plan's own stop) or "ramp" (a constant deceleration over
+    # 1 / decay_frequency: the same stopping distance, half the peak) [-].
+    stop_profile: str = "exponential"
+    # With stop_profile "ramp", the correction is at rest no later than this long after
+    # the plan's end; less than executor.settle_time, so the measurement after the plan
+    # sees no motion [s].
+    stop_ramp_after_end: float = 0.08
+    # Brake the correction short of the joints' mechanical stops (SlideFeedback
+    # ._position_guarded): its offset stays after the slide and adds to where the plan
+    # ends, and without the guard it drove joint 6 into its stop (false: as before
+    # 25 Dec evening, to reproduce the earlier grids) [-].
+    joint_stop_guard: bool = True
 
     def validate(self, path: str) -> None:
         for name in ("natural_frequency", "damping_ratio", "derivative_time_constant",
@@ -343,6 +357,10 @@ class SlideFeedbackConfig:
         check_positive(f"{path}.stop_time", self.stop_time, allow_zero=True)
         check_positive(f"{path}.lead_time", self.lead_time, allow_zero=True)
         check_positive(f"{path}.vision_delay", self.vision_delay, allow_zero=True)
+        if self.stop_profile not in ("exponential", "ramp"):
+            raise ValueError(f"{path}.stop_profile = {self.stop_profile!r} breaks 'one of "
+                             "exponential, ramp'")
+        check_in_range(f"{path}.stop_ramp_after_end", self.stop_ramp_after_end, 0.0, MAX_HOLD)
 
 
 @dataclasses.dataclass
@@ -367,8 +385,15 @@ class PlanningConfig:
     # .moment_constant x torsion_scale; None: 1): the model rotates ~28 % less than the
     # station's pads at equal friction (README, "How good is the analytic model?") [-].
     torsion_scale: float | None = None
+    # The margin the plans keep from the joints' mechanical stops (PlannerConfig
+    # .position_margin; None: 0.05). More leaves the slide feedback's correction room: its
+    # offset stays after the slide and adds to where the plan ends, and a plan ending
+    # within it of a stop has the correction braked there (SlideFeedback) [rad].
+    position_margin: float | None = None
 
     def validate(self, path: str) -> None:
+        if self.position_margin is not None:
+            check_in_range(f"{path}.position_margin", self.position_margin, 0.0, 1.0)
         if self.torsion_scale is not None:
             check_in_range(f"{path}.torsion_scale", self.torsion_scale, 0.1, 10.0)
         if self.limit_scale is not None:
@@ -388,7 +413,8 @@ class PlanningConfig:
 
     def planner_config(self):
         """The PlannerConfig these choices give (None for the planner's default)."""
-        fields = {name: float(getattr(self, name)) for name in ("limit_scale", "stick_margin")
+        fields = {name: float(getattr(self, name))
+                  for name in ("limit_scale", "stick_margin", "position_margin")
                   if getattr(self, name) is not None}
         if self.evaluator == "dual" and not fields:
             return None
@@ -488,6 +514,12 @@ class Scenario:
         self.filter.validate("filter")
         self.executor.validate("executor")
         self.feedback.validate("feedback")
+        if (self.feedback.stop_profile == "ramp"
+                and not self.feedback.stop_ramp_after_end < self.executor.settle_time):
+            raise ValueError(
+                f"feedback.stop_ramp_after_end = {self.feedback.stop_ramp_after_end:g} s "
+                f"breaks '< executor.settle_time = {self.executor.settle_time:g} s' (the hand "
+                "must be at rest when the plan's result is measured)")
         self.visualization.validate("visualization")
         self.planning.validate("planning")
 

@@ -34,6 +34,14 @@ After the window the correction is brought to rest where it is (its rate damped 
 returning the hand to the plan after the slide turned the now sticking object with it
 (measured at true mu 0.17 from a seeded start: +22.9 deg after the first regrasp with the
 return, +13.5 deg without; no case of six got worse by more than 0.1 mm / 0.1 deg).
+With ``stop_profile: ramp`` the rate is instead braked at a constant deceleration over
+1 / ``decay_frequency`` (the exponential's stopping distance, so the same offset; at most
+until ``stop_ramp_after_end`` past the plan's end): half the exponential's peak, which
+comes at once (2 ``decay_frequency`` = 12/s times a rate of up to 0.6 m/s after a TVLQR
+slide, 7 m/s^2 on top of the plan's own stop) and slipped the sticking grasp in the stop
+phase (traced at true mu 0.13: +17 deg). A longer ramp (to the plan's end) lowers the
+peak more but grows the offset with it: after one TVLQR slide at 0.13 it drove joint 6
+1.2 rad past the plan, into its stop at -1.6 rad, and flung the object (traced).
 
 **Limits.** The correction acceleration u is scaled down (its direction kept, so the
 hand correction keeps its task-space direction) until the *total* joint acceleration
@@ -45,6 +53,18 @@ bounded least squares, :func:`_saturated_task`): on the station joint 1 (12 rad/
 2 rad/s) is the joint at its limit in the first regrasps' slides (the plan already uses
 0.84-0.92 of it there), and the common scale then cut the whole correction to ~5 %.
 Every tick that scales or clips is counted.
+
+**Joint stops** (``joint_stop_guard``, on by default). Then, per joint, a correction rate
+toward the joint's mechanical stop is cut to sqrt(2 a d), d the room between the stop
+(less 0.05 rad) and the reference's extreme over the rest of the reference plus the
+offset, a half the Table 4.1 acceleration (:func:`_position_guarded`); each tick that cuts
+is counted (``ticks_position_limited``). Without it, in the issue-14 grid (TVLQR, 100
+executions) the second regrasps' plans ended within 0.05 rad of joint 6's +-1.6 rad and
+the correction reached the stop (mostly at the end of the stop phase, harmless there;
+with a stop ramp lasting to the plan's end, mid-stop, flinging the object 20 mm). The
+guard cuts in 12 of those 100 executions and costs accuracy there (mean after two 1.49 ->
+1.70 mm); plans with ``planning.position_margin`` 0.25 rad leave the correction room and
+the guard idle.
 
 **Rate and latency.** One periodic discrete update at ``controller.period`` (500 Hz).
 At tick t_k it reads the CAF estimate (computed at t_{k-1} for t_{k-1}; Drake updates
@@ -126,8 +146,9 @@ FEEDBACK_STATE = {
     "kf_hu": slice(46, 55),  # both (the estimator's input)
     "kf_z": slice(55, 64),
     "kf_P": slice(64, 145),  # its covariance, 9 x 9 row-major
+    "ticks_position_limited": 145,  # ticks whose correction a joint's stop ahead braked
 }
-_STATE_SIZE = 145
+_STATE_SIZE = 146
 # The TVLQR's estimator (law tvlqr): process noise of the object acceleration [m/s^2
 # per sqrt(Hz)] and of its bias (the friction's mismatch, a random walk) [m/s^3 per
 # sqrt(Hz)] and the bias' initial std [m/s^2]. Tuned on the analytic model with 1-2 mm
@@ -142,7 +163,17 @@ _HOLD_SAMPLES = 10  # r_hold before the slide: the mean of the first samples
 _PER_PLAN = ("e0", "n0", "fit_num", "fit_den", "delta", "phase", "n_hold", "closed",
              "dq", "dqd", "u", "max_error_xy", "max_correction_xy", "kf_on", "kf_u")
 _EMA_TIME = 0.01
-_COUNTERS = ("ticks_active", "ticks_saturated", "ticks_stale", "fallbacks")
+# The shortest braking of the correction with stop_profile "ramp" (a window ending at or
+# after the plan's end still brakes over this long) [s].
+_MIN_RAMP_TIME = 0.05
+_COUNTERS = ("ticks_active", "ticks_saturated", "ticks_stale", "fallbacks",
+             "ticks_position_limited")
+# The correction keeps each joint this far inside its mechanical stop (ArmLimits.position_*)
+# beyond the reference's own extreme over the rest of the reference [rad].
+_POSITION_MARGIN = 0.05
+# ... braking its rate toward the stop at no more than this share of the joint's Table 4.1
+# acceleration limit (v <= sqrt(2 a d) with d the room left) [-].
+_POSITION_BRAKE_SHARE = 0.5
 
 
 def _wrap(angle: float) -> float:
@@ -224,6 +255,43 @@ def _saturated(u, a_ref, v_ref, dqd, dt, limits, x) -> list:
     if any(abs(c - ui) > 1e-12 for c, ui in zip(clipped, values)):
         x[FEEDBACK_STATE["ticks_saturated"]] += 1
     return clipped
+
+
+def _position_guarded(u, dq, dqd, dt, ref_lo, ref_hi, stops, x) -> list:
+    """The correction u with each joint's correction rate braked where it would carry the
+    joint into its mechanical stop: the offset at the next tick (dq + dqd dt + u dt^2 / 2)
+    plus the reference's extreme from then on (``ref_lo``, ``ref_hi``) leaves a room d to
+    the stop less ``_POSITION_MARGIN`` (``stops`` = (q_min + margin, q_max - margin,
+    a_brake) as lists), and a rate toward the stop above sqrt(2 a_brake d) is cut to it
+    (zero when d <= 0), decelerating at most 2 a_brake (the Table 4.1 limit) per tick.
+    Applied after the Table 4.1 saturation: a stop is harder than a rate limit. A changed
+    u counts a position-limited tick in x. Returns a list.
+
+    Why: the correction's offset stays after the window (it is braked where it is), so it
+    adds to wherever the plan ends; after a TVLQR slide at true mu 0.21 the plan ended with
+    joint 6 at -1.33 rad and the correction's -0.27 rad took it into its stop at -1.6 rad,
+    which flung the object 20 mm (traced; the plans are checked against the stops, the
+    correction was not)."""
+    q_low, q_high, brake = stops
+    out = list(u)
+    acted = False
+    half = 0.5 * dt * dt
+    for j in range(3):
+        v = dqd[j] + u[j] * dt
+        if v == 0.0:
+            continue
+        offset = dq[j] + dqd[j] * dt + half * u[j]
+        room = (q_high[j] - ref_hi[j] - offset) if v > 0.0 else (ref_lo[j] + offset - q_low[j])
+        allowed = math.sqrt(2.0 * brake[j] * room) if room > 0.0 else 0.0
+        if abs(v) > allowed:
+            # ... at no more than the full Table 4.1 limit (2 a_brake) in one tick: entered
+            # abruptly, the margin takes the overshoot.
+            wanted = (math.copysign(allowed, v) - dqd[j]) / dt
+            out[j] = min(max(wanted, -2.0 * brake[j]), 2.0 * brake[j])
+            acted = True
+    if acted:
+        x[FEEDBACK_STATE["ticks_position_limited"]] += 1
+    return out
 
 
 def _bounds(a_ref, v_ref, dqd, dt, limits) -> tuple:
@@ -394,6 +462,12 @@ class SlideFeedback(LeafSystem):
         lim = self.limits
         self._limit_lists = tuple(np.asarray(v, float).tolist() for v in (
             lim.acceleration_min, lim.acceleration_max, lim.velocity_min, lim.velocity_max))
+        self._stop_lists = (
+            (np.asarray(lim.position_min, float) + _POSITION_MARGIN).tolist(),
+            (np.asarray(lim.position_max, float) - _POSITION_MARGIN).tolist(),
+            (_POSITION_BRAKE_SHARE * np.minimum(-np.asarray(lim.acceleration_min, float),
+                                                np.asarray(lim.acceleration_max, float))
+             ).tolist())
         self._task_weights = (1.0, 1.0, config.saturation_length ** 2)
         self._kp = config.natural_frequency ** 2
         self._kd = 2.0 * config.damping_ratio * config.natural_frequency
@@ -407,6 +481,7 @@ class SlideFeedback(LeafSystem):
         self._slide_window = (math.inf, -math.inf)
         self._plan_id = 0
         self._slide = (math.inf, -math.inf)
+        self._ramp_rest = -math.inf
         self._object = None
         self._lqr = None  # (SlideLQR, NominalMotion, plan-clock shift) with law tvlqr
         sigma = config.estimate_noise
@@ -435,6 +510,14 @@ class SlideFeedback(LeafSystem):
         self._reference_dot = reference.derivative(1)
         self._reference_ddot = reference.derivative(2)
         self._t_end = reference.end_time()
+        # The reference's extremes from each tick on (joints 1, 4, 6), for the guard that
+        # keeps the correction off the joints' stops (_position_guarded).
+        t0 = reference.start_time()
+        times = np.append(np.arange(t0, self._t_end, self.period), self._t_end)
+        q = reference.vector_values(times)[list(PLANAR_JOINT_INDICES)]
+        self._ref_t0 = t0
+        self._ref_hi = np.maximum.accumulate(q[:, ::-1], axis=1)[:, ::-1].copy()
+        self._ref_lo = np.minimum.accumulate(q[:, ::-1], axis=1)[:, ::-1].copy()
 
     def set_plan(self, reference: PiecewisePolynomial, *, r_f_B: PiecewisePolynomial | None,
                  q_object: PiecewisePolynomial | None = None, t_plan0: float = 0.0,
@@ -474,6 +557,13 @@ class SlideFeedback(LeafSystem):
             self._window = (float(t_plan0), max(self._slide_window[1], t_plan0 + (
                 end if end_time is None else float(end_time))))
         self._slide = (t_plan0 + start, t_plan0 + end)
+        # With stop_profile "ramp" the correction is at rest 1 / decay_frequency after the
+        # window (the exponential's stopping distance), at most stop_ramp_after_end past
+        # the plan's end (on the station clock; the reference holds on after it).
+        plan_end = self._t_end if end_time is None else float(t_plan0) + float(end_time)
+        self._ramp_rest = max(min(self._window[1] + 1.0 / self.config.decay_frequency,
+                                  plan_end + self.config.stop_ramp_after_end),
+                              self._window[1] + _MIN_RAMP_TIME)
         if q_object is None:
             self._object = None
         else:
@@ -785,6 +875,12 @@ class SlideFeedback(LeafSystem):
             if in_window:
                 # Stale inside the window: fall back to the open-loop plan.
                 u = [-self._decay_kp * a - self._decay_kd * b for a, b in zip(dq, dqd)]
+            elif (cfg.stop_profile == "ramp" and self._r_plan is not None
+                  and t > self._window[1]):
+                # After the window, "ramp": time-to-go braking, u = -dqd / (t_rest - t),
+                # a constant deceleration until t_rest (undisturbed, the rate falls
+                # linearly; after a saturated tick the rest is spread over the time left).
+                u = [-b / max(self._ramp_rest - t, dt) for b in dqd]
             else:
                 # After the window: bring the correction to rest where it is (returning
                 # the hand to the plan would turn the now sticking object with it).
@@ -802,6 +898,11 @@ class SlideFeedback(LeafSystem):
                                 self._task_weights)
         else:
             u = _saturated(u, a_ref, v_ref, dqd, dt, self._limit_lists, x)
+        if cfg.joint_stop_guard:
+            k_ref = min(max(int(math.ceil((t_next - self._ref_t0) / dt - 1e-9)), 0),
+                        self._ref_hi.shape[1] - 1)
+            u = _position_guarded(u, dq, dqd, dt, self._ref_lo[:, k_ref].tolist(),
+                                  self._ref_hi[:, k_ref].tolist(), self._stop_lists, x)
         if self._lqr is not None:
             # The hand acceleration correction in force (the estimator's prediction input).
             x[S["kf_u"]] = [a + b for a, b in zip(_mv(jac, u), _mv(jac_dot, dqd))]

@@ -67,6 +67,8 @@ class SlideFeedbackReport:
     rate_hz: float
     # Its law during the slide ("pd" or "tvlqr", feedback.law).
     law: str = "pd"
+    # Ticks whose correction was braked short of a joint's mechanical stop.
+    ticks_position_limited: int = 0
 
     @property
     def fell_back(self) -> bool:

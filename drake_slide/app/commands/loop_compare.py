@@ -27,7 +27,12 @@ the grid's faster one; ``--replan-after-approach`` measures again after that mov
 plans from there when the grasp moved (``executor.replan_after_approach``);
 ``--hold-in-sticking`` lets the feedback's PD hold r_f^B in the sticking phases too
 (``feedback.hold_in_sticking``) and ``--stop-time`` sets how long past the slide the
-feedback acts (``feedback.stop_time``); ``--plan-torsion-scale`` scales the planner's
+feedback acts (``feedback.stop_time``), ``--stop-profile ramp`` brakes the correction after
+the feedback's window at a constant deceleration instead of exponentially
+(``feedback.stop_profile``); ``--plan-position-margin`` keeps the plans that far from the
+joints' stops (``planning.position_margin``) and ``--no-joint-stop-guard`` lets the
+correction run into them, as before 25 Dec evening (``feedback.joint_stop_guard``);
+``--plan-torsion-scale`` scales the planner's
 maximum frictional moment (``planning.torsion_scale``). Exit
 code 0 when every case completed, 1 otherwise, 2 for bad input.
 """
@@ -100,6 +105,16 @@ def add_arguments(parser) -> None:
     parser.add_argument("--stop-time", type=float, default=None, metavar="S",
                         help="how long past the planned slide the feedback acts "
                              "(feedback.stop_time; default 0.05 s)")
+    parser.add_argument("--stop-profile", default="exponential", choices=("exponential", "ramp"),
+                        help="how the correction is braked after the feedback's window "
+                             "(feedback.stop_profile; default exponential)")
+    parser.add_argument("--plan-position-margin", type=float, default=None, metavar="RAD",
+                        help="the plans' margin from the joints' stops (planning."
+                             "position_margin, 0-1 rad; default 0.05)")
+    parser.add_argument("--no-joint-stop-guard", action="store_true",
+                        help="do not brake the feedback's correction short of the joints' "
+                             "stops (feedback.joint_stop_guard false: the grids before 25 "
+                             "Dec evening)")
     parser.add_argument("--plan-torsion-scale", type=float, default=None, metavar="S",
                         help="the planner's maximum frictional moment times S "
                              "(planning.torsion_scale, 0.1-10; default 1)")
@@ -154,6 +169,9 @@ def run(args) -> int:
     torsion = args.plan_torsion_scale
     if torsion is not None and not (math.isfinite(torsion) and 0.1 <= torsion <= 10):
         raise ValueError(f"--plan-torsion-scale = {torsion} breaks '0.1 <= S <= 10'")
+    position = args.plan_position_margin
+    if position is not None and not (math.isfinite(position) and 0 <= position <= 1):
+        raise ValueError(f"--plan-position-margin = {position} breaks '0 <= RAD <= 1'")
     stop = args.stop_time
     if stop is not None and not (math.isfinite(stop) and 0 <= stop <= MAX_WINDOW):
         raise ValueError(f"--stop-time = {stop} breaks '0 <= S <= {MAX_WINDOW:g}'")
@@ -190,7 +208,10 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                             replan_after_approach=args.replan_after_approach,
                             hold_in_sticking=args.hold_in_sticking,
                             stop_time=args.stop_time,
-                            torsion_scale=args.plan_torsion_scale)
+                            torsion_scale=args.plan_torsion_scale,
+                            stop_profile=args.stop_profile,
+                            position_margin=args.plan_position_margin,
+                            joint_stop_guard=not args.no_joint_stop_guard)
     wall = time.perf_counter() - start
     files = ["summary.json"]
     traces = {}
@@ -213,6 +234,9 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                "approach": args.approach, "replan_after_approach": args.replan_after_approach,
                "hold_in_sticking": args.hold_in_sticking, "stop_time": args.stop_time,
                "plan_torsion_scale": args.plan_torsion_scale,
+               "stop_profile": args.stop_profile,
+               "plan_position_margin": args.plan_position_margin,
+               "joint_stop_guard": not args.no_joint_stop_guard,
                "wall_time_s": wall,
                "table": table.splitlines(), "cases": results, "files": files}
     out.write_json("summary.json", summary)

@@ -155,6 +155,9 @@ OneOfEverything:
     lqr_speed_floor: 0.05
     saturation: task
     saturation_length: 0.08
+    stop_profile: ramp
+    stop_ramp_after_end: 0.04
+    joint_stop_guard: false
   visualization:
     meshcat: false
     replay_html: ""
@@ -165,3 +168,4 @@ OneOfEverything:
     mu: 0.17
     stick_margin: 0.2
     torsion_scale: 0.8
+    position_margin: 0.2
