@@ -126,6 +126,14 @@ def test_planning_section_sets_the_plans_share_of_the_rate_limits():
     config = load_scenario(scenario_text="{planning: {position_margin: 0.3}}"
                            ).planning.planner_config()
     assert config.position_margin == 0.3 and config.limit_scale == 0.9  # the others kept
+    # With the slide feedback the plans keep FEEDBACK_POSITION_MARGIN from the stops unless
+    # a margin is set; without it the planner's own default stands.
+    from hardware_sim.pinch.scenario import FEEDBACK_POSITION_MARGIN
+
+    assert load_scenario().planning.planner_config(feedback=True).position_margin == \
+        FEEDBACK_POSITION_MARGIN == 0.25
+    assert load_scenario(scenario_text="{planning: {position_margin: 0.1}}").planning \
+        .planner_config(feedback=True).position_margin == 0.1
     scenario = load_scenario(scenario_text="{planning: {mu: 0.2, stick_margin: 0.35}}")
     assert scenario.planning.planner_config().stick_margin == 0.35
     assert scenario.planning.planner_params().mu == 0.2
@@ -164,6 +172,11 @@ def test_the_scenario_evaluator_reaches_the_station_planner(monkeypatch):
         regrasp.run_regrasp(scenario=scenario, iterations=1)
     assert seen["params"].mu == 0.2
     assert (seen["config"].stick_margin, seen["config"].limit_scale) == (0.35, 0.7)
+    assert seen["config"].position_margin == 0.05  # open loop: the planner's margin
+    seen.clear()
+    with pytest.raises(RuntimeError, match="stop here"):  # the feedback loops: room kept
+        regrasp.run_regrasp(scenario=load_scenario(), iterations=1, loop="both")
+    assert seen["config"].position_margin == 0.25
 
 
 def test_planning_section_scales_the_planners_frictional_moment():

@@ -223,7 +223,7 @@ def run_regrasp(*, scenario: Scenario, iterations: int = 3, r_goal=THESIS_GOAL,
     start = time.perf_counter()
     estimator = station_friction_estimator if loop in ("estimate", "both") else None
     planner_kwargs = dict(planner_kwargs or {})
-    config = scenario.planning.planner_config()
+    config = scenario.planning.planner_config(feedback=scenario.feedback.enabled)
     if config is not None:
         planner_kwargs.setdefault("config", config)
     params = scenario.planning.planner_params()

@@ -363,6 +363,14 @@ class SlideFeedbackConfig:
         check_in_range(f"{path}.stop_ramp_after_end", self.stop_ramp_after_end, 0.0, MAX_HOLD)
 
 
+# The plans' margin from the joints' stops when the slide feedback runs [rad]: with the
+# planner's 0.05 the second regrasps' plans ended at joint 6's +-1.6 rad stop less 0.05
+# and the correction, whose offset is kept after the slide, reached the stop (a first
+# regrasp 21 mm / 21 deg off, traced to it); with 0.25 every plan of two 50-case grids
+# (TVLQR, two regrasps; README, issue 14) was found and the stop guard never acted.
+FEEDBACK_POSITION_MARGIN = 0.25
+
+
 @dataclasses.dataclass
 class PlanningConfig:
     """How the station's plans are computed (the planner itself is configured by
@@ -386,9 +394,9 @@ class PlanningConfig:
     # station's pads at equal friction (README, "How good is the analytic model?") [-].
     torsion_scale: float | None = None
     # The margin the plans keep from the joints' mechanical stops (PlannerConfig
-    # .position_margin; None: 0.05). More leaves the slide feedback's correction room: its
-    # offset stays after the slide and adds to where the plan ends, and a plan ending
-    # within it of a stop has the correction braked there (SlideFeedback) [rad].
+    # .position_margin; None: the planner's 0.05 rad, or FEEDBACK_POSITION_MARGIN when the
+    # slide feedback is on). More leaves the feedback's correction room: its offset stays
+    # after the slide and adds to where the plan ends [rad].
     position_margin: float | None = None
 
     def validate(self, path: str) -> None:
@@ -411,11 +419,15 @@ class PlanningConfig:
                 raise ValueError(f"{path}.evaluator = 'jax' needs the jax package: "
                                  "pip install 'drake-slide[jax]'")
 
-    def planner_config(self):
-        """The PlannerConfig these choices give (None for the planner's default)."""
+    def planner_config(self, *, feedback: bool = False):
+        """The PlannerConfig these choices give (None for the planner's default);
+        ``feedback``: the plans are for the slide feedback (``feedback.enabled``), so an
+        unset ``position_margin`` is FEEDBACK_POSITION_MARGIN."""
         fields = {name: float(getattr(self, name))
                   for name in ("limit_scale", "stick_margin", "position_margin")
                   if getattr(self, name) is not None}
+        if feedback and self.position_margin is None:
+            fields["position_margin"] = FEEDBACK_POSITION_MARGIN
         if self.evaluator == "dual" and not fields:
             return None
         from planning.pinch.regrasp_program import PlannerConfig

@@ -58,13 +58,15 @@ Every tick that scales or clips is counted.
 toward the joint's mechanical stop is cut to sqrt(2 a d), d the room between the stop
 (less 0.05 rad) and the reference's extreme over the rest of the reference plus the
 offset, a half the Table 4.1 acceleration (:func:`_position_guarded`); each tick that cuts
-is counted (``ticks_position_limited``). Without it, in the issue-14 grid (TVLQR, 100
-executions) the second regrasps' plans ended within 0.05 rad of joint 6's +-1.6 rad and
-the correction reached the stop (mostly at the end of the stop phase, harmless there;
-with a stop ramp lasting to the plan's end, mid-stop, flinging the object 20 mm). The
-guard cuts in 12 of those 100 executions and costs accuracy there (mean after two 1.49 ->
-1.70 mm); plans with ``planning.position_margin`` 0.25 rad leave the correction room and
-the guard idle.
+is counted (``ticks_position_limited``). The correction's offset stays after the slide and
+adds to wherever the plan ends: with plans 0.05 rad from the stops the second regrasps'
+plans of the issue-14 grid ended at joint 6's +-1.6 rad less that, and the correction
+reached the stop -- mostly late in the stop phase, but one first regrasp (seed 1, start
+1, true mu 0.13) hit it mid-stop and ended 21 mm / 21 deg off. The guard alone cuts in
+12 of 100 executions and its braking slips the grasp there too (mean after two 1.49 ->
+1.70 mm); so with the feedback on the station plans keep 0.25 rad from the stops
+(``planning.position_margin``, FEEDBACK_POSITION_MARGIN), which left the guard idle in
+200 executions (README, issue 14, "The correction and the joint stops").
 
 **Rate and latency.** One periodic discrete update at ``controller.period`` (500 Hz).
 At tick t_k it reads the CAF estimate (computed at t_{k-1} for t_{k-1}; Drake updates

@@ -30,8 +30,9 @@ plans from there when the grasp moved (``executor.replan_after_approach``);
 feedback acts (``feedback.stop_time``), ``--stop-profile ramp`` brakes the correction after
 the feedback's window at a constant deceleration instead of exponentially
 (``feedback.stop_profile``); ``--plan-position-margin`` keeps the plans that far from the
-joints' stops (``planning.position_margin``) and ``--no-joint-stop-guard`` lets the
-correction run into them, as before 25 Dec evening (``feedback.joint_stop_guard``);
+joints' stops (``planning.position_margin``; the feedback loops' default 0.25 rad) and
+``--no-joint-stop-guard`` lets the correction run into them (``feedback.joint_stop_guard``;
+both with ``--plan-position-margin 0.05`` reproduce the grids before 25 Dec evening);
 ``--plan-torsion-scale`` scales the planner's
 maximum frictional moment (``planning.torsion_scale``). Exit
 code 0 when every case completed, 1 otherwise, 2 for bad input.
@@ -110,11 +111,12 @@ def add_arguments(parser) -> None:
                              "(feedback.stop_profile; default exponential)")
     parser.add_argument("--plan-position-margin", type=float, default=None, metavar="RAD",
                         help="the plans' margin from the joints' stops (planning."
-                             "position_margin, 0-1 rad; default 0.05)")
+                             "position_margin, 0-1 rad; default 0.25 in the feedback loops, "
+                             "the planner's 0.05 otherwise)")
     parser.add_argument("--no-joint-stop-guard", action="store_true",
                         help="do not brake the feedback's correction short of the joints' "
-                             "stops (feedback.joint_stop_guard false: the grids before 25 "
-                             "Dec evening)")
+                             "stops (feedback.joint_stop_guard false; with "
+                             "--plan-position-margin 0.05, the grids before 25 Dec evening)")
     parser.add_argument("--plan-torsion-scale", type=float, default=None, metavar="S",
                         help="the planner's maximum frictional moment times S "
                              "(planning.torsion_scale, 0.1-10; default 1)")
