@@ -66,7 +66,7 @@ reached the stop -- mostly late in the stop phase, but one first regrasp (seed 1
 12 of 100 executions and its braking slips the grasp there too (mean after two 1.49 ->
 1.70 mm); so with the feedback on the station plans keep 0.25 rad from the stops
 (``planning.position_margin``, FEEDBACK_POSITION_MARGIN), which left the guard idle in
-200 executions (README, issue 14, "The correction and the joint stops").
+200 executions (README, issue 14, "The correction after the slide, and the joint stops").
 
 **Rate and latency.** One periodic discrete update at ``controller.period`` (500 Hz).
 At tick t_k it reads the CAF estimate (computed at t_{k-1} for t_{k-1}; Drake updates
