@@ -62,7 +62,7 @@ is counted (``ticks_position_limited``). The correction's offset stays after the
 adds to wherever the plan ends: with plans 0.05 rad from the stops the second regrasps'
 plans of the issue-14 grid ended at joint 6's +-1.6 rad less that, and the correction
 reached the stop -- mostly late in the stop phase, but one first regrasp (seed 1, start
-1, true mu 0.13) hit it mid-stop and ended 21 mm / 21 deg off. The guard alone cuts in
+seeded0, true mu 0.13) hit it mid-stop and ended 21 mm / 21 deg off. The guard alone cuts in
 12 of 100 executions and its braking slips the grasp there too (mean after two 1.49 ->
 1.70 mm); so with the feedback on the station plans keep 0.25 rad from the stops
 (``planning.position_margin``, FEEDBACK_POSITION_MARGIN), which left the guard idle in
