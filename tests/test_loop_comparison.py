@@ -49,6 +49,7 @@ def test_two_workers_run_the_open_and_feedback_first_regrasps_in_case_order():
     (["--measure-window", "3"], "--measure-window = 3.0 breaks '0 <= S <= 2'"),
     (["--stop-time", "-1"], "--stop-time = -1.0 breaks '0 <= S <= 2'"),
     (["--plan-torsion-scale", "0"], "--plan-torsion-scale = 0.0 breaks '0.1 <= S <= 10'"),
+    (["--stop-ramp-time", "0"], "--stop-ramp-time = 0.0 breaks '0 < S <= 2'"),
     (["--plan-position-margin", "1.5"],
      "--plan-position-margin = 1.5 breaks '0 <= RAD <= 1'"),
 ])

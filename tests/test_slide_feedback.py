@@ -210,12 +210,12 @@ def test_ramp_stop_brakes_the_correction_at_a_constant_deceleration_by_its_time(
     r_est = R_PLAN - np.array([0.0, 0.003, 0.0])
     plan_end, after = 0.45, 0.08
     runs = {}
-    for profile in ("exponential", "ramp"):
+    for profile, ramp_time in (("exponential", None), ("ramp", None), ("long ramp", 1.0)):
         arm = exact_arm3r()
         q0 = planar_wam_positions(Q146)
         system = SlideFeedback(arm=arm, config=SlideFeedbackConfig(
-            enabled=True, stop_profile=profile, stop_ramp_after_end=after),
-            period=PERIOD, q0=q0)
+            enabled=True, stop_profile=profile.removeprefix("long "),
+            stop_ramp_after_end=after, stop_ramp_time=ramp_time), period=PERIOD, q0=q0)
         t_plan = np.array([0.0, 1.0])
         system.set_plan(hold_trajectory(q0), r_f_B=hermite(
             t_plan, np.tile(R_PLAN, (2, 1)), np.zeros((2, 3))), t_plan0=0.0, slide=SLIDE,
@@ -240,6 +240,11 @@ def test_ramp_stop_brakes_the_correction_at_a_constant_deceleration_by_its_time(
         if profile == "exponential":
             np.testing.assert_allclose(u[first], -12.0 * rate0, rtol=1e-9)
             exp_peak = peak
+            continue
+        if profile == "long ramp":  # stop_ramp_time 1 s: capped at the plan's end + after
+            end = plan_end + after
+            np.testing.assert_allclose(u[first], -rate0 / (end - t[first]), rtol=1e-6)
+            np.testing.assert_allclose(dqd[t >= end - 1e-12], 0.0, atol=1e-12)
             continue
         # The ramp: u = -rate0 / (t_rest - t_first) on every tick until t_rest.
         braking = (t > window_end + 1e-12) & (t < t_rest - PERIOD - 1e-12)

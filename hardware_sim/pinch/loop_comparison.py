@@ -63,7 +63,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
              replan_after_approach: bool = False, hold_in_sticking: bool = False,
              stop_time: float | None = None, torsion_scale: float | None = None,
              stop_profile: str = "exponential",
-             position_margin: float | None = None, joint_stop_guard: bool = True) -> dict:
+             position_margin: float | None = None, joint_stop_guard: bool = True,
+             stop_ramp_time: float | None = None) -> dict:
     """One loop run on a fresh station (see the module notes); never raises for a failed
     experiment or a refused plan (``completed`` False and ``failure``). With ``save_dir``
     the case is written there at once (``<friction>_<loop>_<label>.json``) with the first
@@ -83,7 +84,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     ``torsion_scale`` the planner's ``planning.torsion_scale``, ``stop_profile`` the
     feedback's ``feedback.stop_profile`` (how the correction is braked after its window),
     ``position_margin`` the plans' ``planning.position_margin`` (room at the joint stops),
-    ``joint_stop_guard`` the feedback's ``feedback.joint_stop_guard``."""
+    ``joint_stop_guard`` the feedback's ``feedback.joint_stop_guard`` and
+    ``stop_ramp_time`` its ``feedback.stop_ramp_time`` (the ramp brake's length)."""
     from hardware_sim.pinch.regrasp import run_regrasp, summarise
     from hardware_sim.pinch.scenario import GraspPlacement, load_scenario
 
@@ -99,6 +101,7 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
         scenario.feedback.stop_time = float(stop_time)
     scenario.feedback.stop_profile = stop_profile
     scenario.feedback.joint_stop_guard = bool(joint_stop_guard)
+    scenario.feedback.stop_ramp_time = stop_ramp_time
     scenario.feedback.validate("feedback")
     scenario.planning.limit_scale = plan_limit_scale
     scenario.planning.mu = plan_mu
@@ -134,7 +137,8 @@ def run_case(friction: float, loop: str, r_init, *, seed: int, iterations: int =
     for name, value in (("plan_limit_scale", plan_limit_scale), ("plan_mu", plan_mu),
                         ("stick_margin", stick_margin), ("measure_window", measure_window),
                         ("plan_torsion_scale", torsion_scale),
-                        ("plan_position_margin", position_margin)):
+                        ("plan_position_margin", position_margin),
+                        ("feedback_stop_ramp_time", stop_ramp_time)):
         if value is not None:
             out[name] = float(value)
     try:
@@ -212,7 +216,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                   torsion_scale: float | None = None,
                   stop_profile: str = "exponential",
                   position_margin: float | None = None,
-                  joint_stop_guard: bool = True) -> list[dict]:
+                  joint_stop_guard: bool = True,
+                  stop_ramp_time: float | None = None) -> list[dict]:
     """Every (friction, loop, start) case; ``starts`` is a list of (label, r_init).
     Cases run on the local engine of :mod:`hardware_sim.common.engine` with ``workers``
     processes (1: in this process); a case whose worker fails twice is reported with its
@@ -227,10 +232,12 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
     ``torsion_scale`` the planner's ``planning.torsion_scale``, ``stop_profile`` the
     feedback's ``feedback.stop_profile``, ``position_margin`` the plans'
     ``planning.position_margin``, ``joint_stop_guard`` the feedback's
-    ``feedback.joint_stop_guard``, all checked first."""
+    ``feedback.joint_stop_guard``, ``stop_ramp_time`` its ``feedback.stop_ramp_time``, all
+    checked first."""
     from hardware_sim.pinch.scenario import ExecutorConfig, PlanningConfig, SlideFeedbackConfig
 
     SlideFeedbackConfig(law=feedback_law, saturation=saturation, stop_profile=stop_profile,
+                        stop_ramp_time=stop_ramp_time,
                         **({} if stop_time is None else {"stop_time": stop_time})
                         ).validate("feedback")
     PlanningConfig(limit_scale=plan_limit_scale, mu=plan_mu, stick_margin=stick_margin,
@@ -262,7 +269,7 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
                        hold_in_sticking=hold_in_sticking, stop_time=stop_time,
                        torsion_scale=torsion_scale, stop_profile=stop_profile,
                        position_margin=position_margin,
-                       joint_stop_guard=joint_stop_guard))
+                       joint_stop_guard=joint_stop_guard, stop_ramp_time=stop_ramp_time))
              for i, (mu, loop, label, r, s) in enumerate(cases)]
 
     def failed(task, error):

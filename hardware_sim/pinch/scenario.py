@@ -331,6 +331,10 @@ class SlideFeedbackConfig:
     # the plan's end; less than executor.settle_time, so the measurement after the plan
     # sees no motion [s].
     stop_ramp_after_end: float = 0.08
+    # With stop_profile "ramp", how long the brake lasts (None: 1 / decay_frequency, the
+    # exponential's stopping distance; longer is gentler and moves the joints farther,
+    # always ending by stop_ramp_after_end past the plan's end) [s].
+    stop_ramp_time: float | None = None
     # Brake the correction short of the joints' mechanical stops (SlideFeedback
     # ._position_guarded): its offset stays after the slide and adds to where the plan
     # ends, and without the guard it drove joint 6 into its stop (false: as before
@@ -361,6 +365,9 @@ class SlideFeedbackConfig:
             raise ValueError(f"{path}.stop_profile = {self.stop_profile!r} breaks 'one of "
                              "exponential, ramp'")
         check_in_range(f"{path}.stop_ramp_after_end", self.stop_ramp_after_end, 0.0, MAX_HOLD)
+        if self.stop_ramp_time is not None:
+            check_in_range(f"{path}.stop_ramp_time", self.stop_ramp_time, 0.0, MAX_HOLD,
+                           low_open=True)
 
 
 # The plans' margin from the joints' stops when the slide feedback runs [rad]: with the

@@ -563,7 +563,9 @@ class SlideFeedback(LeafSystem):
         # window (the exponential's stopping distance), at most stop_ramp_after_end past
         # the plan's end (on the station clock; the reference holds on after it).
         plan_end = self._t_end if end_time is None else float(t_plan0) + float(end_time)
-        self._ramp_rest = max(min(self._window[1] + 1.0 / self.config.decay_frequency,
+        ramp = (1.0 / self.config.decay_frequency if self.config.stop_ramp_time is None
+                else self.config.stop_ramp_time)
+        self._ramp_rest = max(min(self._window[1] + ramp,
                                   plan_end + self.config.stop_ramp_after_end),
                               self._window[1] + _MIN_RAMP_TIME)
         if q_object is None:

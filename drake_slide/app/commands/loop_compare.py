@@ -29,7 +29,8 @@ plans from there when the grasp moved (``executor.replan_after_approach``);
 (``feedback.hold_in_sticking``) and ``--stop-time`` sets how long past the slide the
 feedback acts (``feedback.stop_time``), ``--stop-profile ramp`` brakes the correction after
 the feedback's window at a constant deceleration instead of exponentially
-(``feedback.stop_profile``); ``--plan-position-margin`` keeps the plans that far from the
+(``feedback.stop_profile``; ``--stop-ramp-time S`` its length, ``feedback.stop_ramp_time``);
+``--plan-position-margin`` keeps the plans that far from the
 joints' stops (``planning.position_margin``; the feedback loops' default 0.25 rad) and
 ``--no-joint-stop-guard`` lets the correction run into them (``feedback.joint_stop_guard``;
 both with ``--plan-position-margin 0.05`` reproduce the grids before 25 Dec evening);
@@ -109,6 +110,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--stop-profile", default="exponential", choices=("exponential", "ramp"),
                         help="how the correction is braked after the feedback's window "
                              "(feedback.stop_profile; default exponential)")
+    parser.add_argument("--stop-ramp-time", type=float, default=None, metavar="S",
+                        help="with --stop-profile ramp, how long the brake lasts "
+                             "(feedback.stop_ramp_time; default 1 / decay_frequency; it "
+                             "always ends by 0.08 s past the plan's end)")
     parser.add_argument("--plan-position-margin", type=float, default=None, metavar="RAD",
                         help="the plans' margin from the joints' stops (planning."
                              "position_margin, 0-1 rad; default 0.25 in the feedback loops, "
@@ -174,6 +179,9 @@ def run(args) -> int:
     position = args.plan_position_margin
     if position is not None and not (math.isfinite(position) and 0 <= position <= 1):
         raise ValueError(f"--plan-position-margin = {position} breaks '0 <= RAD <= 1'")
+    ramp = args.stop_ramp_time
+    if ramp is not None and not (math.isfinite(ramp) and 0 < ramp <= MAX_WINDOW):
+        raise ValueError(f"--stop-ramp-time = {ramp} breaks '0 < S <= {MAX_WINDOW:g}'")
     stop = args.stop_time
     if stop is not None and not (math.isfinite(stop) and 0 <= stop <= MAX_WINDOW):
         raise ValueError(f"--stop-time = {stop} breaks '0 <= S <= {MAX_WINDOW:g}'")
@@ -213,7 +221,8 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                             torsion_scale=args.plan_torsion_scale,
                             stop_profile=args.stop_profile,
                             position_margin=args.plan_position_margin,
-                            joint_stop_guard=not args.no_joint_stop_guard)
+                            joint_stop_guard=not args.no_joint_stop_guard,
+                            stop_ramp_time=args.stop_ramp_time)
     wall = time.perf_counter() - start
     files = ["summary.json"]
     traces = {}
@@ -239,6 +248,7 @@ def _run(args, out: OutputSet, frictions: list, loops: list):
                "stop_profile": args.stop_profile,
                "plan_position_margin": args.plan_position_margin,
                "joint_stop_guard": not args.no_joint_stop_guard,
+               "stop_ramp_time": args.stop_ramp_time,
                "wall_time_s": wall,
                "table": table.splitlines(), "cases": results, "files": files}
     out.write_json("summary.json", summary)

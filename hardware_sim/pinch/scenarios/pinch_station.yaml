@@ -157,6 +157,7 @@ OneOfEverything:
     saturation_length: 0.08
     stop_profile: ramp
     stop_ramp_after_end: 0.04
+    stop_ramp_time: 0.1
     joint_stop_guard: false
   visualization:
     meshcat: false
