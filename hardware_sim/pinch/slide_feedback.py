@@ -39,8 +39,9 @@ With ``stop_profile: ramp`` the rate is instead braked at a constant deceleratio
 until ``stop_ramp_after_end`` past the plan's end): half the exponential's peak, which
 comes at once (2 ``decay_frequency`` = 12/s times a rate of up to 0.6 m/s after a TVLQR
 slide, 7 m/s^2 on top of the plan's own stop) and slipped the sticking grasp in the stop
-phase (traced at true mu 0.13: +17 deg). A longer ramp (to the plan's end) lowers the
-peak more but grows the offset with it: after one TVLQR slide at 0.13 it drove joint 6
+phase (traced at true mu 0.13: +17 deg). A longer ramp (``stop_ramp_time``, at most to
+``stop_ramp_after_end`` past the plan's end) lowers the peak more but grows the offset
+with it: before the joint-stop guard below, after one TVLQR slide at 0.13 it drove joint 6
 1.2 rad past the plan, into its stop at -1.6 rad, and flung the object (traced).
 
 **Limits.** The correction acceleration u is scaled down (its direction kept, so the
