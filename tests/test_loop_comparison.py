@@ -73,3 +73,22 @@ def test_the_estimate_after_one_station_regrasp_is_within_ten_percent_of_the_phy
     assert "max_replay_evaluations" not in estimate["reason"]
     assert abs(estimate["mu"] - 0.13) < 0.10 * 0.13, estimate
     assert estimate["mu_used"] == estimate["mu"]
+
+
+def test_the_table_names_the_iterations_the_joint_stop_guard_braked():
+    # One line per case; the guard's braked ticks (feedback report) are appended per
+    # iteration, and a case without any stays as it was.
+    from hardware_sim.pinch.loop_comparison import comparison_table
+
+    def case(counts):
+        rows = [{"iteration": k, "error_after_mm_mm_deg": [1.0, -2.0, 0.5],
+                 "planning_time_s": 0.5, "friction_estimate": None,
+                 "feedback": {"ticks_active": 90, "ticks_saturated": 10, "ticks_stale": 0,
+                              "ticks_position_limited": n}} for k, n in enumerate(counts)]
+        return {"friction": 0.13, "loop": "both", "start": "thesis", "completed": True,
+                "iterations_to_tolerance": 2, "iterations": rows}
+
+    lines = comparison_table([case([0, 25]), case([0, 0])]).splitlines()
+    assert lines[2].endswith("joint-stop guard: 25 ticks in iteration 1")
+    assert "joint-stop guard" not in lines[3]
+    assert lines[2].split("joint-stop")[0].rstrip() == lines[3].rstrip()

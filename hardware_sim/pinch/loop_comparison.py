@@ -288,7 +288,8 @@ def compare_loops(frictions, loops, starts, *, seed: int = 0, iterations: int = 
 
 def comparison_table(results: list[dict]) -> str:
     """One line per case: true error after each iteration, iterations to 2 mm / 2 deg, the
-    friction estimated after the first regrasp, feedback ticks, planning time."""
+    friction estimated after the first regrasp, feedback ticks, planning time; then the
+    iterations whose correction the joint-stop guard braked, and a failure's reason."""
     head = (f"{'mu':>5} {'loop':<8} {'start':<7} {'after 0 (x mm, y mm, th deg)':>28} "
             f"{'after 1':>24} {'to 2mm/2deg':>11} {'mu_hat(0)':>15} {'fb ticks/sat/stale':>18}"
             f" {'plan s':>7}")
@@ -313,6 +314,12 @@ def comparison_table(results: list[dict]) -> str:
         line = (f"{r['friction']:5.2f} {r['loop']:<8} {str(r.get('start', '')):<7} "
                 f"{cell(e0, 28)} {cell(e1, 24)} {('-' if reached is None else reached):>11} "
                 f"{mu_hat:>15} {fb_text:>18} {plan:7.2f}")
+        braked = [(row.get("iteration", k), (row.get("feedback") or {}).get(
+            "ticks_position_limited", 0)) for k, row in enumerate(rows)]
+        braked = [(k, n) for k, n in braked if n]
+        if braked:
+            line += "  joint-stop guard: " + ", ".join(
+                f"{n} ticks in iteration {k}" for k, n in braked)
         if not r.get("completed", False):
             line += f"  FAILED: {r.get('failure')}"
         lines.append(line)
