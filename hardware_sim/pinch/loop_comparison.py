@@ -314,12 +314,11 @@ def comparison_table(results: list[dict]) -> str:
         line = (f"{r['friction']:5.2f} {r['loop']:<8} {str(r.get('start', '')):<7} "
                 f"{cell(e0, 28)} {cell(e1, 24)} {('-' if reached is None else reached):>11} "
                 f"{mu_hat:>15} {fb_text:>18} {plan:7.2f}")
-        braked = [(row.get("iteration", k), (row.get("feedback") or {}).get(
-            "ticks_position_limited", 0)) for k, row in enumerate(rows)]
-        braked = [(k, n) for k, n in braked if n]
+        braked = [f"{n} ticks in iteration {row.get('iteration', k)}"
+                  for k, row in enumerate(rows)
+                  if (n := (row.get("feedback") or {}).get("ticks_position_limited", 0))]
         if braked:
-            line += "  joint-stop guard: " + ", ".join(
-                f"{n} ticks in iteration {k}" for k, n in braked)
+            line += "  joint-stop guard: " + ", ".join(braked)
         if not r.get("completed", False):
             line += f"  FAILED: {r.get('failure')}"
         lines.append(line)

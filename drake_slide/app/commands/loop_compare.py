@@ -164,30 +164,22 @@ def run(args) -> int:
                          f"{MAX_CASES}'")
     if not (math.isfinite(args.figure_friction) and 0 < args.figure_friction <= 5):
         raise ValueError(f"--figure-friction = {args.figure_friction} breaks '0 < mu <= 5'")
-    scale = args.plan_limit_scale
-    if scale is not None and not (math.isfinite(scale) and 0.1 <= scale <= 1.0):
-        raise ValueError(f"--plan-limit-scale = {scale} breaks '0.1 <= S <= 1'")
-    mu = args.plan_friction
-    if mu is not None and not (math.isfinite(mu) and 0 < mu <= 5):
-        raise ValueError(f"--plan-friction = {mu} breaks '0 < mu <= 5'")
-    margin = args.stick_margin
-    if margin is not None and not (math.isfinite(margin) and 0 <= margin <= 0.9):
-        raise ValueError(f"--stick-margin = {margin} breaks '0 <= M <= 0.9'")
-    torsion = args.plan_torsion_scale
-    if torsion is not None and not (math.isfinite(torsion) and 0.1 <= torsion <= 10):
-        raise ValueError(f"--plan-torsion-scale = {torsion} breaks '0.1 <= S <= 10'")
-    position = args.plan_position_margin
-    if position is not None and not (math.isfinite(position) and 0 <= position <= 1):
-        raise ValueError(f"--plan-position-margin = {position} breaks '0 <= RAD <= 1'")
-    ramp = args.stop_ramp_time
-    if ramp is not None and not (math.isfinite(ramp) and 0 < ramp <= MAX_WINDOW):
-        raise ValueError(f"--stop-ramp-time = {ramp} breaks '0 < S <= {MAX_WINDOW:g}'")
-    stop = args.stop_time
-    if stop is not None and not (math.isfinite(stop) and 0 <= stop <= MAX_WINDOW):
-        raise ValueError(f"--stop-time = {stop} breaks '0 <= S <= {MAX_WINDOW:g}'")
-    window = args.measure_window
-    if window is not None and not (math.isfinite(window) and 0 <= window <= MAX_WINDOW):
-        raise ValueError(f"--measure-window = {window} breaks '0 <= S <= {MAX_WINDOW:g}'")
+    # Optional numbers: (flag, value, low, high, low bound open, symbol in the message).
+    for flag, value, low, high, low_open, symbol in (
+            ("--plan-limit-scale", args.plan_limit_scale, 0.1, 1.0, False, "S"),
+            ("--plan-friction", args.plan_friction, 0.0, 5.0, True, "mu"),
+            ("--stick-margin", args.stick_margin, 0.0, 0.9, False, "M"),
+            ("--plan-torsion-scale", args.plan_torsion_scale, 0.1, 10.0, False, "S"),
+            ("--plan-position-margin", args.plan_position_margin, 0.0, 1.0, False, "RAD"),
+            ("--stop-ramp-time", args.stop_ramp_time, 0.0, MAX_WINDOW, True, "S"),
+            ("--stop-time", args.stop_time, 0.0, MAX_WINDOW, False, "S"),
+            ("--measure-window", args.measure_window, 0.0, MAX_WINDOW, False, "S")):
+        if value is None:
+            continue
+        above = value > low if low_open else value >= low
+        if not (math.isfinite(value) and above and value <= high):
+            raise ValueError(f"{flag} = {value} breaks '{low:g} {'<' if low_open else '<='} "
+                             f"{symbol} <= {high:g}'")
     with OutputSet(args.out, command="loop-compare") as out:  # checked before any work
         code, table, files, wall = _run(args, out, frictions, loops)
     print(table)
